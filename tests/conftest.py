@@ -1,0 +1,12 @@
+"""Test-suite set-up shared by every test module.
+
+The notebooks read ``MPCC_FAST`` to shorten their runs; setting it here (the
+Makefile sets it too) means a plain ``pytest`` behaves like ``make test``.
+The kernels nbmake starts inherit this environment.
+"""
+
+import os
+
+os.environ.setdefault("MPCC_FAST", "1")
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("MPLBACKEND", "Agg")
