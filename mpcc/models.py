@@ -1,0 +1,604 @@
+"""Robot models: discrete-time dynamics (2), polytopic constraints (3), the bicycle (7).
+
+A :class:`Model` holds a discrete-time map ``x+ = f(x, u)`` written with CasADi
+operations, the position selector ``C`` of eq. (2), the state and input polytopes
+``X = {x : A_x x <= b_x}`` and ``U = {u : A_u u <= b_u}`` of eq. (3) and, where
+known, an explicit parametrisation of its steady states ``(x_bar, u_bar) =
+g(r, s)`` (Assumption 2(1)) with ``C x_bar = r`` and ``s`` a vector of free
+parameters in a box.  The tracking MPC (problem (4)) uses that parametrisation
+instead of the equality ``x_bar = f(x_bar, u_bar)`` of (4h), which is
+rank-deficient for the bicycle (every state at rest is an equilibrium).
+
+Three robots are provided: :class:`Bicycle` (eq. (7) with the Section 6
+constraints), :class:`Unicycle` and the holonomic :class:`DragDoubleIntegrator`
+(whose linearisation at rest is stabilisable, so Algorithm 2 applies).
+:func:`check_position_invariance` checks Assumption 1 numerically.
+"""
+
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+__all__ = [
+    "Model",
+    "Bicycle",
+    "Unicycle",
+    "DragDoubleIntegrator",
+    "box_polytope",
+    "check_position_invariance",
+]
+
+_CASADI_TYPES = (ca.SX, ca.MX)
+
+
+def _is_symbolic(*args):
+    return any(isinstance(a, _CASADI_TYPES) for a in args)
+
+
+def _as_matrix(value, name, cols=None):
+    arr = np.asarray(value, dtype=float)
+    if arr.ndim == 1 and cols is not None and arr.size == cols:
+        arr = arr.reshape(1, cols)
+    if arr.ndim != 2:
+        raise ValueError(f"{name} must be a 2-D array, got shape {arr.shape}")
+    if cols is not None and arr.shape[1] != cols:
+        raise ValueError(f"{name} must have {cols} columns, got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains non-finite entries")
+    return arr
+
+
+def _as_vector(value, name, size=None, allow_inf=False):
+    arr = np.asarray(value, dtype=float).reshape(-1) if np.ndim(value) <= 1 else None
+    if arr is None:
+        raise ValueError(f"{name} must be a 1-D array, got shape {np.shape(value)}")
+    if size is not None and arr.size != size:
+        raise ValueError(f"{name} must have {size} entries, got {arr.size}")
+    bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
+    if np.any(bad):
+        raise ValueError(f"{name} has non-finite entry at index {int(np.flatnonzero(bad)[0])}")
+    return arr
+
+
+def box_polytope(lower, upper, names=None):
+    """Half-space form ``A z <= b`` of the box ``lower <= z <= upper``.
+
+    Infinite bounds are dropped, so a coordinate bounded on one side only gets
+    one row.
+
+    Parameters
+    ----------
+    lower, upper : (n,) array_like
+        Bounds, ``-inf``/``inf`` allowed; ``lower <= upper`` is required.
+    names : sequence of str, optional
+        Coordinate names used for the row labels.
+
+    Returns
+    -------
+    A : (m, n) ndarray
+    b : (m,) ndarray
+    labels : list of str
+        One label per row, e.g. ``"theta <= 3.14159"``.
+
+    Examples
+    --------
+    >>> A, b, labels = box_polytope([-1, -np.inf], [1, 2], names=["v", "w"])
+    >>> A.tolist(), b.tolist(), labels
+    ([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]], [1.0, 1.0, 2.0], ['v <= 1', 'v >= -1', 'w <= 2'])
+    """
+    lower = _as_vector(lower, "lower", allow_inf=True)
+    upper = _as_vector(upper, "upper", size=lower.size, allow_inf=True)
+    n = lower.size
+    names = list(names) if names is not None else [f"z[{i}]" for i in range(n)]
+    if len(names) != n:
+        raise ValueError(f"names must have {n} entries, got {len(names)}")
+    bad = np.flatnonzero(lower > upper)
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"box bound {names[i]}: lower {lower[i]} > upper {upper[i]}")
+    rows, rhs, labels = [], [], []
+    for i in range(n):
+        e = np.zeros(n)
+        e[i] = 1.0
+        if np.isfinite(upper[i]):
+            rows.append(e)
+            rhs.append(upper[i])
+            labels.append(f"{names[i]} <= {upper[i]:.6g}")
+        if np.isfinite(lower[i]):
+            rows.append(0.0 - e)  # 0.0 - e avoids -0.0 entries
+            rhs.append(-lower[i])
+            labels.append(f"{names[i]} >= {lower[i]:.6g}")
+    A = np.array(rows, dtype=float).reshape(len(rows), n)
+    return A, np.array(rhs, dtype=float), labels
+
+
+class Model:
+    """A discrete-time robot ``x+ = f(x, u)`` with position ``p = C x`` (eq. (2), (3)).
+
+    Parameters
+    ----------
+    f : callable
+        ``f(x, u)`` written with CasADi operations (``ca.cos``, ``ca.vertcat``...),
+        returning an ``(nx,)`` or ``(nx, 1)`` expression.  It is traced once on
+        CasADi ``SX`` symbols; numeric calls go through the traced function.
+    nx, nu : int
+        State and input sizes.
+    C : (p, nx) array_like
+        Position selector, ``p = C x``.
+    A_x, b_x : (m_x, nx), (m_x,) array_like, optional
+        State polytope ``A_x x <= b_x`` (default: unconstrained).
+    A_u, b_u : (m_u, nu), (m_u,) array_like, optional
+        Input polytope ``A_u u <= b_u`` (default: unconstrained).
+    steady_state : callable, optional
+        Explicit steady-state parametrisation ``(x_bar, u_bar) = steady_state(r, s)``
+        with ``r`` of size p and ``s`` of size ``n_steady``, written with CasADi
+        operations.  It must satisfy ``C x_bar = r`` and ``f(x_bar, u_bar) = x_bar``
+        (both are checked numerically at construction).  Without it the MPC
+        falls back to the implicit equality ``x_bar = f(x_bar, u_bar)``.
+    n_steady : int
+        Number of free steady-state parameters s.
+    steady_lower, steady_upper : (n_steady,) array_like, optional
+        Box on s (default unbounded).
+    name : str
+    state_names, input_names : sequence of str, optional
+    state_labels, input_labels : sequence of str, optional
+        One label per constraint row, used in error messages.
+
+    Attributes
+    ----------
+    nx, nu, p : int
+    C : (p, nx) ndarray
+    A_x, b_x, A_u, b_u : ndarray
+    function : casadi.Function
+        ``f`` traced on SX, ``(x, u) -> x+``.
+    """
+
+    def __init__(self, f, nx, nu, C, A_x=None, b_x=None, A_u=None, b_u=None,
+                 steady_state=None, n_steady=0, steady_lower=None, steady_upper=None,
+                 name="model", state_names=None, input_names=None,
+                 state_labels=None, input_labels=None):
+        if not callable(f):
+            raise ValueError("f must be callable f(x, u)")
+        for label, val in (("nx", nx), ("nu", nu), ("n_steady", n_steady)):
+            if isinstance(val, bool) or int(val) != val or val < (0 if label == "n_steady" else 1):
+                raise ValueError(f"{label} must be a {'non-negative' if label == 'n_steady' else 'positive'} integer, got {val!r}")
+        self.nx, self.nu, self.n_steady = int(nx), int(nu), int(n_steady)
+        self.name = str(name)
+        self.state_names = self._names(state_names, self.nx, "x", "state_names")
+        self.input_names = self._names(input_names, self.nu, "u", "input_names")
+        self.C = _as_matrix(C, "C", cols=self.nx)
+        self.p = self.C.shape[0]
+        self.A_x, self.b_x, self.state_labels = self._polytope(A_x, b_x, self.nx, "A_x", "b_x", state_labels)
+        self.A_u, self.b_u, self.input_labels = self._polytope(A_u, b_u, self.nu, "A_u", "b_u", input_labels)
+        self._f = f
+        xs, us = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu)
+        try:
+            fx = ca.vec(ca.SX(f(xs, us)))
+        except Exception as exc:  # a user f that cannot be traced is a usage error
+            raise ValueError(f"f(x, u) could not be evaluated on CasADi symbols: {exc}") from exc
+        if fx.numel() != self.nx:
+            raise ValueError(f"f(x, u) returns {fx.numel()} entries, expected nx = {self.nx}")
+        self.function = ca.Function(f"{self.name}_f", [xs, us], [fx], ["x", "u"], ["x_next"])
+        self._steady = steady_state
+        if steady_state is None:
+            if self.n_steady:
+                raise ValueError("n_steady > 0 given without a steady_state parametrisation")
+            self.steady_lower = np.zeros(0)
+            self.steady_upper = np.zeros(0)
+            self.steady_function = None
+        else:
+            if not callable(steady_state):
+                raise ValueError("steady_state must be callable steady_state(r, s)")
+            lo = np.full(self.n_steady, -np.inf) if steady_lower is None else steady_lower
+            hi = np.full(self.n_steady, np.inf) if steady_upper is None else steady_upper
+            self.steady_lower = _as_vector(lo, "steady_lower", self.n_steady, allow_inf=True)
+            self.steady_upper = _as_vector(hi, "steady_upper", self.n_steady, allow_inf=True)
+            if np.any(self.steady_lower > self.steady_upper):
+                raise ValueError("steady_lower must not exceed steady_upper")
+            rs, ss = ca.SX.sym("r", self.p), ca.SX.sym("s", self.n_steady)
+            try:
+                xb, ub = steady_state(rs, ss)
+            except Exception as exc:
+                raise ValueError(f"steady_state(r, s) could not be evaluated on CasADi symbols: {exc}") from exc
+            xb, ub = ca.vec(ca.SX(xb)), ca.vec(ca.SX(ub))
+            if xb.numel() != self.nx or ub.numel() != self.nu:
+                raise ValueError(f"steady_state(r, s) must return (x_bar (nx={self.nx}), u_bar (nu={self.nu})), "
+                                 f"got sizes {xb.numel()}, {ub.numel()}")
+            self.steady_function = ca.Function(f"{self.name}_steady", [rs, ss], [xb, ub],
+                                               ["r", "s"], ["x_bar", "u_bar"])
+            self._check_steady_parametrisation()
+
+    # ----------------------------------------------------------------- helpers
+    @staticmethod
+    def _names(names, n, prefix, label):
+        if names is None:
+            return [f"{prefix}[{i}]" for i in range(n)]
+        names = [str(s) for s in names]
+        if len(names) != n:
+            raise ValueError(f"{label} must have {n} entries, got {len(names)}")
+        return names
+
+    @staticmethod
+    def _polytope(A, b, n, nameA, nameb, labels):
+        if A is None and b is None:
+            return np.zeros((0, n)), np.zeros(0), []
+        if A is None or b is None:
+            raise ValueError(f"{nameA} and {nameb} must be given together")
+        A = _as_matrix(A, nameA, cols=n)
+        b = _as_vector(b, nameb, size=A.shape[0])
+        if labels is None:
+            labels = [f"{nameA} row {j}" for j in range(A.shape[0])]
+        labels = list(labels)
+        if len(labels) != A.shape[0]:
+            raise ValueError(f"{len(labels)} labels given for {A.shape[0]} rows of {nameA}")
+        return A, b, labels
+
+    def _check_steady_parametrisation(self):
+        rng = np.random.default_rng(0)
+        lo = np.where(np.isfinite(self.steady_lower), self.steady_lower, -1.0)
+        hi = np.where(np.isfinite(self.steady_upper), self.steady_upper, 1.0)
+        for _ in range(5):
+            r = rng.uniform(-1.0, 1.0, self.p)
+            s = rng.uniform(lo, hi) if self.n_steady else np.zeros(0)
+            xb, ub = self.steady_state(r, s)
+            if not np.allclose(self.C @ xb, r, rtol=0, atol=1e-9):
+                raise ValueError(f"steady_state(r, s) does not satisfy C x_bar = r at r={r}, s={s}")
+            res = np.max(np.abs(self.step(xb, ub) - xb))
+            if res > 1e-9:
+                raise ValueError(f"steady_state(r, s) is not a steady state at r={r}, s={s}: "
+                                 f"|f(x_bar, u_bar) - x_bar| = {res:.3g}")
+
+    def _vec(self, value, n, name):
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (n,):
+            raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            i = int(np.flatnonzero(~np.isfinite(arr))[0])
+            raise ValueError(f"{name} has non-finite entry {i}")
+        return arr
+
+    # ----------------------------------------------------------------- dynamics
+    def f(self, x, u):
+        """Evaluate ``x+ = f(x, u)``.
+
+        Parameters
+        ----------
+        x : (nx,) ndarray or CasADi expression
+        u : (nu,) ndarray or CasADi expression
+
+        Returns
+        -------
+        (nx,) ndarray for numeric arguments, a CasADi ``(nx, 1)`` expression otherwise.
+        """
+        if _is_symbolic(x, u):
+            return self.function(x, u)
+        return self.step(x, u)
+
+    def step(self, x, u):
+        """One step of the dynamics on floats, ``(nx,)`` in, ``(nx,)`` out.
+
+        Evaluated through the traced CasADi function, so it is the very same
+        arithmetic the MPC predicts with.
+        """
+        x = self._vec(x, self.nx, "x")
+        u = self._vec(u, self.nu, "u")
+        return np.asarray(self.function(x, u), dtype=float).reshape(self.nx)
+
+    def simulate(self, x0, inputs):
+        """Roll the dynamics out, ``inputs (K, nu) -> states (K+1, nx)``."""
+        inputs = np.asarray(inputs, dtype=float)
+        if inputs.ndim != 2 or inputs.shape[1] != self.nu:
+            raise ValueError(f"inputs must have shape (K, {self.nu}), got {inputs.shape}")
+        states = [self._vec(x0, self.nx, "x0")]
+        for u in inputs:
+            states.append(self.step(states[-1], u))
+        return np.array(states)
+
+    def steady_state(self, r, s=None):
+        """Steady state ``(x_bar, u_bar)`` for position ``r`` and parameters ``s``.
+
+        Parameters
+        ----------
+        r : (p,) ndarray or CasADi expression
+        s : (n_steady,) ndarray or CasADi expression, optional (empty by default)
+
+        Returns
+        -------
+        x_bar : (nx,), u_bar : (nu,)
+        """
+        if self.steady_function is None:
+            raise ValueError(f"model {self.name!r} has no explicit steady-state parametrisation")
+        if s is None:
+            s = np.zeros(0)
+        if _is_symbolic(r, s):
+            xb, ub = self.steady_function(r, s)
+            return xb, ub
+        r = self._vec(r, self.p, "r")
+        s = self._vec(s, self.n_steady, "s")
+        xb, ub = self.steady_function(r, s)
+        return np.asarray(xb, float).reshape(self.nx), np.asarray(ub, float).reshape(self.nu)
+
+    # --------------------------------------------------------------- constraints
+    def with_region(self, region):
+        """Copy of the model with the position constraint ``C x in region`` added.
+
+        Parameters
+        ----------
+        region : object with ``halfspaces() -> (A (n, p), b (n,))``
+            E.g. :class:`mpcc.ConvexPolygon`; region = {q : A q <= b}.
+        """
+        if not hasattr(region, "halfspaces"):
+            raise ValueError("region must provide halfspaces() -> (A, b), e.g. a ConvexPolygon")
+        A, b = region.halfspaces()
+        A = _as_matrix(A, "region A", cols=self.p)
+        b = _as_vector(b, "region b", size=A.shape[0])
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.A_x = np.vstack([self.A_x, A @ self.C])
+        new.b_x = np.concatenate([self.b_x, b])
+        new.state_labels = self.state_labels + [f"region facet {j}" for j in range(A.shape[0])]
+        return new
+
+    def _residual(self, A, b, z, n, name):
+        z = np.asarray(z, dtype=float)
+        if z.shape[-1:] != (n,):
+            raise ValueError(f"{name} must have last dimension {n}, got shape {z.shape}")
+        if A.shape[0] == 0:
+            return np.zeros(z.shape[:-1])
+        return np.max(np.maximum(z @ A.T - b, 0.0), axis=-1)
+
+    def state_violation(self, x):
+        """Largest violation ``max(A_x x - b_x, 0)``; ``(..., nx) -> (...)`` (a float for one state)."""
+        v = self._residual(self.A_x, self.b_x, x, self.nx, "x")
+        return float(v) if np.ndim(v) == 0 else v
+
+    def input_violation(self, u):
+        """Largest violation ``max(A_u u - b_u, 0)``; ``(..., nu) -> (...)`` (a float for one input)."""
+        v = self._residual(self.A_u, self.b_u, u, self.nu, "u")
+        return float(v) if np.ndim(v) == 0 else v
+
+    def validate_state(self, x, name="x0", tol=1e-9):
+        """Return ``x`` as a float array, or raise ``ValueError`` naming the violated row.
+
+        Parameters
+        ----------
+        x : (nx,) array_like
+        name : str
+            Used in the message (e.g. ``"x0 of robot 3"``).
+        tol : float
+            Allowed violation of ``A_x x <= b_x``.
+        """
+        x = self._vec(x, self.nx, name)
+        if self.A_x.shape[0]:
+            excess = self.A_x @ x - self.b_x
+            j = int(np.argmax(excess))
+            if excess[j] > tol:
+                raise ValueError(f"{name} = {np.array2string(x, precision=6)} violates state constraint "
+                                 f"row {j} ({self.state_labels[j]}) by {excess[j]:.3g}")
+        return x
+
+    def validate_input(self, u, name="u", tol=1e-9):
+        """Input counterpart of :meth:`validate_state`."""
+        u = self._vec(u, self.nu, name)
+        if self.A_u.shape[0]:
+            excess = self.A_u @ u - self.b_u
+            j = int(np.argmax(excess))
+            if excess[j] > tol:
+                raise ValueError(f"{name} = {np.array2string(u, precision=6)} violates input constraint "
+                                 f"row {j} ({self.input_labels[j]}) by {excess[j]:.3g}")
+        return u
+
+    def __repr__(self):
+        return (f"{type(self).__name__}(name={self.name!r}, nx={self.nx}, nu={self.nu}, "
+                f"state rows={self.A_x.shape[0]}, input rows={self.A_u.shape[0]}, n_steady={self.n_steady})")
+
+
+def _selector(nx, p=2):
+    C = np.zeros((p, nx))
+    C[:, :p] = np.eye(p)
+    return C
+
+
+def _positive(value, name):
+    value = float(value)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
+    return value
+
+
+class Bicycle(Model):
+    """The paper's bicycle, eq. (7), explicit Euler, with the Section 6 constraints.
+
+    ``x = (px, py, theta, gamma)``, ``u = (v, delta)``::
+
+        px+    = px + Ts cos(theta) v
+        py+    = py + Ts sin(theta) v
+        theta+ = theta + Ts tan(gamma) v / L
+        gamma+ = gamma + Ts delta
+
+    Constraints ``|theta| <= pi``, ``|gamma| <= pi/2.1``, ``|v| <= v_max``,
+    ``|delta| <= delta_max``; the position constraint comes from the region
+    (:meth:`Model.with_region`).  Every state at rest is an equilibrium with
+    ``u = 0``, so the steady states are ``x_bar = (r, theta, gamma)``,
+    ``u_bar = 0`` with ``s = (theta, gamma)`` in their boxes.
+
+    Parameters
+    ----------
+    Ts : float
+        Sampling time [s] (0.1 in the paper).
+    L : float
+        Wheelbase (0.005 in the paper).
+    gamma_max, theta_max, v_max, delta_max : float
+        Bounds (pi/2.1, pi, 1, 1 in the paper).
+    """
+
+    def __init__(self, Ts=0.1, L=0.005, gamma_max=math.pi / 2.1, theta_max=math.pi,
+                 v_max=1.0, delta_max=1.0):
+        self.Ts, self.L = _positive(Ts, "Ts"), _positive(L, "L")
+        gamma_max = _positive(gamma_max, "gamma_max")
+        if gamma_max >= math.pi / 2:
+            raise ValueError(f"gamma_max must be below pi/2 (tan is unbounded there), got {gamma_max}")
+        theta_max = _positive(theta_max, "theta_max")
+        v_max, delta_max = _positive(v_max, "v_max"), _positive(delta_max, "delta_max")
+        Ts_, L_ = self.Ts, self.L
+
+        def f(x, u):
+            return ca.vertcat(x[0] + Ts_ * ca.cos(x[2]) * u[0],
+                              x[1] + Ts_ * ca.sin(x[2]) * u[0],
+                              x[2] + Ts_ * ca.tan(x[3]) * u[0] / L_,
+                              x[3] + Ts_ * u[1])
+
+        def steady(r, s):
+            return ca.vertcat(r[0], r[1], s[0], s[1]), ca.SX.zeros(2)
+
+        names = ["px", "py", "theta", "gamma"]
+        A_x, b_x, lx = box_polytope([-np.inf, -np.inf, -theta_max, -gamma_max],
+                                    [np.inf, np.inf, theta_max, gamma_max], names)
+        A_u, b_u, lu = box_polytope([-v_max, -delta_max], [v_max, delta_max], ["v", "delta"])
+        super().__init__(f, 4, 2, _selector(4), A_x, b_x, A_u, b_u, steady_state=steady,
+                         n_steady=2, steady_lower=[-theta_max, -gamma_max],
+                         steady_upper=[theta_max, gamma_max], name="bicycle",
+                         state_names=names, input_names=["v", "delta"],
+                         state_labels=lx, input_labels=lu)
+
+
+class Unicycle(Model):
+    """Unicycle, explicit Euler: ``x = (px, py, theta)``, ``u = (v, omega)``.
+
+    ``px+ = px + Ts cos(theta) v``, ``py+ = py + Ts sin(theta) v``,
+    ``theta+ = theta + Ts omega``; ``|theta| <= theta_max``, ``|v| <= v_max``,
+    ``|omega| <= omega_max``.  Steady states ``x_bar = (r, theta)``, ``u_bar = 0``.
+
+    Parameters
+    ----------
+    Ts, v_max, omega_max, theta_max : float
+    """
+
+    def __init__(self, Ts=0.1, v_max=1.0, omega_max=2.0, theta_max=math.pi):
+        self.Ts = _positive(Ts, "Ts")
+        v_max, omega_max = _positive(v_max, "v_max"), _positive(omega_max, "omega_max")
+        theta_max = _positive(theta_max, "theta_max")
+        Ts_ = self.Ts
+
+        def f(x, u):
+            return ca.vertcat(x[0] + Ts_ * ca.cos(x[2]) * u[0],
+                              x[1] + Ts_ * ca.sin(x[2]) * u[0],
+                              x[2] + Ts_ * u[1])
+
+        def steady(r, s):
+            return ca.vertcat(r[0], r[1], s[0]), ca.SX.zeros(2)
+
+        names = ["px", "py", "theta"]
+        A_x, b_x, lx = box_polytope([-np.inf, -np.inf, -theta_max], [np.inf, np.inf, theta_max], names)
+        A_u, b_u, lu = box_polytope([-v_max, -omega_max], [v_max, omega_max], ["v", "omega"])
+        super().__init__(f, 3, 2, _selector(3), A_x, b_x, A_u, b_u, steady_state=steady,
+                         n_steady=1, steady_lower=[-theta_max], steady_upper=[theta_max],
+                         name="unicycle", state_names=names, input_names=["v", "omega"],
+                         state_labels=lx, input_labels=lu)
+
+
+class DragDoubleIntegrator(Model):
+    """Holonomic planar robot with quadratic (per-axis) drag, explicit Euler.
+
+    ``x = (px, py, vx, vy)``, ``u = (ax, ay)``::
+
+        p+ = p + Ts v
+        v+ = v + Ts (u - drag * v * |v|)      (componentwise)
+
+    The drag term is quadratic, so its Jacobian vanishes at rest: the
+    linearisation there is the (stabilisable) double integrator and
+    Algorithm 2 applies, with a genuinely nonlinear remainder.  Boxes
+    ``|v_i| <= v_max``, ``|a_i| <= a_max``.  Steady states ``x_bar = (r, 0, 0)``,
+    ``u_bar = 0`` (no free parameter).
+
+    Parameters
+    ----------
+    Ts : float
+        Sampling time [s].
+    drag : float
+        Quadratic drag coefficient (>= 0).
+    v_max, a_max : float
+    """
+
+    def __init__(self, Ts=0.1, drag=0.5, v_max=1.0, a_max=1.0):
+        self.Ts = _positive(Ts, "Ts")
+        drag = float(drag)
+        if not (math.isfinite(drag) and drag >= 0):
+            raise ValueError(f"drag must be a non-negative finite number, got {drag!r}")
+        self.drag = drag
+        v_max, a_max = _positive(v_max, "v_max"), _positive(a_max, "a_max")
+        Ts_ = self.Ts
+
+        def f(x, u):
+            return ca.vertcat(x[0] + Ts_ * x[2],
+                              x[1] + Ts_ * x[3],
+                              x[2] + Ts_ * (u[0] - drag * x[2] * ca.fabs(x[2])),
+                              x[3] + Ts_ * (u[1] - drag * x[3] * ca.fabs(x[3])))
+
+        def steady(r, s):
+            return ca.vertcat(r[0], r[1], 0, 0), ca.SX.zeros(2)
+
+        names = ["px", "py", "vx", "vy"]
+        A_x, b_x, lx = box_polytope([-np.inf, -np.inf, -v_max, -v_max], [np.inf, np.inf, v_max, v_max], names)
+        A_u, b_u, lu = box_polytope([-a_max, -a_max], [a_max, a_max], ["ax", "ay"])
+        super().__init__(f, 4, 2, _selector(4), A_x, b_x, A_u, b_u, steady_state=steady,
+                         n_steady=0, name="drag_double_integrator", state_names=names,
+                         input_names=["ax", "ay"], state_labels=lx, input_labels=lu)
+
+
+def check_position_invariance(model, samples=200, scale=1.0, seed=0):
+    """Numerical check of Assumption 1: ``f(x + psi(p), u) = f(x, u) + psi(p)``.
+
+    ``psi(p) = C^+ p`` (for a selector C this is the paper's ``[p' 0 ... 0]'``).
+    States and inputs are drawn uniformly in the finite parts of the model's
+    bounding boxes (``[-scale, scale]`` where a coordinate is unbounded),
+    shifts ``p`` uniformly in ``[-10 scale, 10 scale]^p``.
+
+    Parameters
+    ----------
+    model : Model
+    samples : int
+    scale : float
+    seed : int
+
+    Returns
+    -------
+    float
+        ``max |f(x + psi(p), u) - f(x, u) - psi(p)|`` over the samples, relative to
+        ``1 + |p|_inf`` (so round-off of large shifts does not count): ~1e-16 for a
+        position-invariant model, O(1) otherwise.
+    """
+    if not isinstance(model, Model):
+        raise ValueError("model must be an mpcc.Model")
+    if int(samples) != samples or samples < 1:
+        raise ValueError(f"samples must be a positive integer, got {samples!r}")
+    scale = _positive(scale, "scale")
+    rng = np.random.default_rng(seed)
+    psi = np.linalg.pinv(model.C)
+
+    def box(A, b, n):
+        lo, hi = np.full(n, -scale), np.full(n, scale)
+        for a, bj in zip(A, b):
+            nz = np.flatnonzero(a)
+            if nz.size == 1:
+                i = nz[0]
+                bound = bj / a[i]
+                if a[i] > 0:
+                    hi[i] = min(hi[i], bound) if np.isfinite(hi[i]) else bound
+                else:
+                    lo[i] = max(lo[i], bound)
+        return lo, np.maximum(hi, lo)
+
+    xlo, xhi = box(model.A_x, model.b_x, model.nx)
+    ulo, uhi = box(model.A_u, model.b_u, model.nu)
+    worst = 0.0
+    for _ in range(int(samples)):
+        x, u = rng.uniform(xlo, xhi), rng.uniform(ulo, uhi)
+        p = rng.uniform(-10 * scale, 10 * scale, model.p)
+        lhs = model.step(x + psi @ p, u)
+        rhs = model.step(x, u) + psi @ p
+        worst = max(worst, float(np.max(np.abs(lhs - rhs))) / (1.0 + np.max(np.abs(p))))
+    return worst
