@@ -1,0 +1,163 @@
+"""Command line: ``python -m mpcc reproduce|bench`` (also installed as ``mpcc``).
+
+``reproduce`` runs the paper's Section 6 experiment (Algorithm 1, four
+bicycles (7)) and writes ``summary.json``, ``trajectory.npz`` and the paper's
+Figures 1-3 into ``--out``; ``bench`` runs the ``run()`` function of every
+``benchmarks/bench_*.py`` and writes ``bench.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import pathlib
+import sys
+import time
+
+
+def _positive_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {value}")
+    return value
+
+
+def _nonnegative_int(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {value}")
+    return value
+
+
+def build_parser():
+    """The argparse parser of ``python -m mpcc``."""
+    parser = argparse.ArgumentParser(
+        prog="mpcc", description="Model Predictive Coverage Control (Carron & Zeilinger, IFAC 2020)"
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="{reproduce,bench}")
+    rep = sub.add_parser("reproduce", help="run the paper's Section 6 experiment and write its figures")
+    rep.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
+    rep.add_argument("--iterations", type=_nonnegative_int, default=100,
+                     help="iterations of Algorithm 1 (default 100)")
+    rep.add_argument("--backend", default=None,
+                     help="MPC backend (default: the fastest available that reaches the same result)")
+    rep.add_argument("--max-solver-iterations", type=_positive_int, default=None,
+                     help="cap the solver's iterations (fault injection)")
+    rep.add_argument("--quiet", action="store_true", help="no progress bar")
+    bench = sub.add_parser("bench", help="run benchmarks/bench_*.py and write bench.json")
+    bench.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
+    bench.add_argument("--benchmarks", type=pathlib.Path, default=None,
+                       help="directory of bench_*.py scripts (default: ./benchmarks)")
+    bench.add_argument("--quiet", action="store_true", help="less output")
+    return parser
+
+
+def _trajectory_arrays(result):
+    names = ("states", "inputs", "positions", "references", "errors", "centroids", "costs",
+             "updated", "success", "statuses", "solve_times", "solver_iterations", "fallback",
+             "artificial_references", "region")
+    return {n: getattr(result, n) for n in names}
+
+
+def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, quiet=False):
+    """Run the reproduction and write its files into ``out``; returns the summary dict."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from .fleet import _atomic_savez, package_versions
+    from .fleet_plots import paper_figures
+    from .paper import reproduce_paper
+
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    result = reproduce_paper(iterations=iterations, backend=backend,
+                             max_solver_iterations=max_solver_iterations, progress=not quiet)
+    wall = time.perf_counter() - t0
+    summary = result.summary()
+    summary["wall_time_s"] = wall
+    summary["max_solver_iterations"] = max_solver_iterations
+    summary["versions"] = package_versions()
+    _atomic_savez(str(out / "trajectory.npz"), {n: np.asarray(a) for n, a in
+                                                _trajectory_arrays(result).items()})
+    result.save(out / "result.npz")
+    for name, fig in zip(("fig1.png", "fig2.png", "fig3.png"), paper_figures(result)):
+        fig.savefig(out / name, dpi=120)
+        plt.close(fig)
+    tmp = out / ".summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    os.replace(tmp, out / "summary.json")
+    return summary
+
+
+def bench(out, benchmarks=None, quiet=False):
+    """Import every ``bench_*.py`` in ``benchmarks`` and collect its ``run()`` into bench.json."""
+    from .fleet import _jsonable, package_versions
+
+    directory = pathlib.Path(benchmarks) if benchmarks is not None else pathlib.Path("benchmarks")
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    report = {
+        "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "machine": {"cpu_count": os.cpu_count(), **package_versions()},
+        "benchmarks": {},
+    }
+    scripts = sorted(directory.glob("bench_*.py")) if directory.is_dir() else []
+    for script in scripts:
+        spec = importlib.util.spec_from_file_location(f"_mpcc_bench_{script.stem}", script)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        if not callable(getattr(module, "run", None)):
+            report["benchmarks"][script.stem] = {"error": "no run() function"}
+            continue
+        if not quiet:
+            print(f"running {script.name} ...", file=sys.stderr)
+        t0 = time.perf_counter()
+        figures = module.run()
+        report["benchmarks"][script.stem] = {"result": _jsonable(figures),
+                                             "wall_time_s": time.perf_counter() - t0}
+    if not scripts:
+        report["note"] = f"no bench_*.py found in {directory}"
+    tmp = out / ".bench.json.tmp"
+    tmp.write_text(json.dumps(report, indent=2) + "\n")
+    os.replace(tmp, out / "bench.json")
+    return report
+
+
+def main(argv=None):
+    """Entry point of ``python -m mpcc`` and of the ``mpcc`` console script.
+
+    Returns the exit status: 0 on success, 2 for bad arguments (argparse's
+    convention, also used for invalid values found after parsing).
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        if args.command == "reproduce":
+            summary = reproduce(args.out, iterations=args.iterations, backend=args.backend,
+                                max_solver_iterations=args.max_solver_iterations, quiet=args.quiet)
+            if not args.quiet:
+                keys = ("iterations", "final_cost", "optimal_cost", "max_distance_to_centroid",
+                        "updates", "solver_failures", "max_constraint_violation", "wall_time_s",
+                        "backend")
+                print(json.dumps({k: summary[k] for k in keys}, indent=2))
+        elif args.command == "bench":
+            bench(args.out, benchmarks=args.benchmarks, quiet=args.quiet)
+    except (ValueError, TypeError) as exc:
+        parser.exit(2, f"mpcc {args.command}: error: {exc}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

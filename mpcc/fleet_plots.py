@@ -1,0 +1,174 @@
+"""Plots of a :class:`mpcc.FleetResult`: the paper's Figures 1-3 and a per-iterate frame.
+
+Figure 1: positions and Voronoi cells at a few iterates; Figure 2: the coverage
+cost H of eq. (1) over the iterations (with the reference updates of Algorithm 1,
+line 9, marked: H is not monotone between them); Figure 3: trajectories, final
+cells and centroids.  Every function takes ``ax=None`` and returns the Axes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+ROBOT_COLOR = "tab:blue"
+CENTROID_COLOR = "tab:green"
+REFERENCE_COLOR = "tab:red"
+
+
+def _new_axes(ax, figsize=(4.5, 4.5)):
+    if ax is not None:
+        return ax
+    import matplotlib.pyplot as plt
+
+    _, ax = plt.subplots(figsize=figsize)
+    return ax
+
+
+def _check_iterate(result, k):
+    K = result.iterations
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 0 <= k <= K:
+        raise ValueError(f"iterate k must be an integer in [0, {K}], got {k!r}")
+    return int(k)
+
+
+def _cells(ax, positions, region, density):
+    from .plotting import plot_partition
+
+    plot_partition(positions, region, density=density, ax=ax)
+
+
+def plot_snapshot(result, k, ax=None, density=None, references=False, predictions=False,
+                  title=None):
+    """Positions, Voronoi cells and centroids at iterate ``k``.
+
+    Parameters
+    ----------
+    result : FleetResult
+    k : int
+        Iterate in ``[0, K]`` (positions after k iterations).
+    ax : matplotlib Axes, optional
+    density : callable, optional
+        The run's density, for the centroids shown by the cell plot.
+    references : bool
+        Also mark the references r_i in force at iterate k (red crosses).
+    predictions : bool
+        Also draw each robot's predicted horizon of iteration k (for k < K).
+    title : str, optional
+        Defaults to ``"k = {k}"``.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    k = _check_iterate(result, k)
+    ax = _new_axes(ax)
+    region = result.region_polygon()
+    p = result.positions[k]
+    _cells(ax, p, region, density)
+    if predictions and k < result.iterations and result.predictions.shape[2]:
+        for i in range(result.n_robots):
+            xp = result.predictions[k, i]
+            ax.plot(xp[:, 0], xp[:, 1], "-", color="0.45", lw=1.0, alpha=0.8,
+                    label="predicted horizon" if i == 0 else None)
+    if references:
+        r = result.references[k]
+        ax.plot(r[:, 0], r[:, 1], "x", color=REFERENCE_COLOR, ms=8, mew=2,
+                label="reference $r_i$")
+    ax.plot(p[:, 0], p[:, 1], "o", color=ROBOT_COLOR, ms=6, label="robot $p_i$", zorder=5)
+    xmin, ymin = result.region.min(axis=0)
+    xmax, ymax = result.region.max(axis=0)
+    pad = 0.02 * max(xmax - xmin, ymax - ymin)
+    ax.set_xlim(xmin - pad, xmax + pad)
+    ax.set_ylim(ymin - pad, ymax + pad)
+    ax.set_aspect("equal")
+    ax.set_title(f"k = {k}" if title is None else title)
+    return ax
+
+
+def plot_snapshots(result, iterations=(1, 10, 20, 100), axes=None, density=None):
+    """Figure 1: a 2 x 2 grid of :func:`plot_snapshot` panels.
+
+    Iterates beyond the run's length are replaced by the last iterate.
+
+    Returns
+    -------
+    (2, 2) ndarray of Axes
+    """
+    ks = [min(int(k), result.iterations) for k in iterations]
+    if axes is None:
+        import matplotlib.pyplot as plt
+
+        rows = int(np.ceil(len(ks) / 2))
+        _, axes = plt.subplots(rows, 2, figsize=(8, 4 * rows), squeeze=False)
+    flat = np.asarray(axes).ravel()
+    if flat.size < len(ks):
+        raise ValueError(f"need {len(ks)} axes, got {flat.size}")
+    for ax, k in zip(flat, ks):
+        plot_snapshot(result, k, ax=ax, density=density)
+    flat[0].legend(loc="upper right", fontsize=7)
+    return np.asarray(axes)
+
+
+def plot_cost_history(result, ax=None, optimal_cost=None):
+    """Figure 2: the coverage cost H(p(k)) over the iterations.
+
+    Reference updates (Algorithm 1, line 9) are marked; the known optimum is
+    drawn as a dashed line when the result's metadata (or ``optimal_cost``)
+    has it.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = _new_axes(ax, figsize=(6, 3.5))
+    k = np.arange(result.iterations + 1)
+    ax.plot(k, result.costs, "-", color=ROBOT_COLOR, lw=1.5, label="coverage cost $H$")
+    upd = np.flatnonzero(result.updated) + 1  # the gate of iteration k acts on iterate k + 1
+    if upd.size:
+        ax.plot(upd, result.costs[upd], "|", color=REFERENCE_COLOR, ms=9, mew=1.2,
+                label=f"reference update ({upd.size})")
+    opt = optimal_cost if optimal_cost is not None else result.metadata.get("optimal_cost")
+    if opt is not None:
+        ax.axhline(opt, ls="--", color="0.3", lw=1, label=f"optimum {opt:.5f}")
+    ax.set_xlabel("iteration $k$")
+    ax.set_ylabel("$H(p(k), \\mathcal{V}(p(k)))$")
+    ax.set_xlim(0, max(1, result.iterations))
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_trajectories(result, ax=None, density=None):
+    """Figure 3: trajectories (dotted), final Voronoi cells and centroids.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = plot_snapshot(result, result.iterations, ax=ax, density=density,
+                       title=f"trajectories, k = 0..{result.iterations}")
+    colors = ["tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
+    for i in range(result.n_robots):
+        path = result.positions[:, i]
+        c = colors[i % len(colors)]
+        ax.plot(path[:, 0], path[:, 1], ":", color=c, lw=1.8, label=f"robot {i + 1}")
+        ax.plot(path[0, 0], path[0, 1], "s", color=c, ms=5, mfc="none")
+    if result.n_robots <= 8:
+        ax.legend(loc="upper right", fontsize=7)
+    return ax
+
+
+def paper_figures(result, density=None):
+    """The three figures of the paper as matplotlib Figures ``(fig1, fig2, fig3)``."""
+    import matplotlib.pyplot as plt
+
+    fig1, axes = plt.subplots(2, 2, figsize=(8, 8))
+    plot_snapshots(result, (1, 10, 20, 100), axes=axes, density=density)
+    fig1.tight_layout()
+    fig2, ax2 = plt.subplots(figsize=(6.5, 3.8))
+    plot_cost_history(result, ax=ax2)
+    fig2.tight_layout()
+    fig3, ax3 = plt.subplots(figsize=(5.5, 5.5))
+    plot_trajectories(result, ax=ax3, density=density)
+    fig3.tight_layout()
+    return fig1, fig2, fig3

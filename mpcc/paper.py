@@ -1,0 +1,149 @@
+"""The paper's Section 6 experiment: four bicycles (7) covering the unit square.
+
+:func:`paper_setup` returns the set-up as data (region, density, model, initial
+states, horizon, MPC weights, the known optimum), :func:`reproduce_paper` runs
+Algorithm 1 on it through :func:`mpcc.simulate_mpcc`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+PAPER_POSITIONS = ((0.05, 0.15), (0.1, 0.15), (0.25, 0.35), (0.3, 0.1))
+"""Section 6 initial positions p1..p4."""
+
+PAPER_ITERATIONS = 100
+
+
+@dataclass
+class PaperSetup:
+    """The Section 6 set-up of Carron & Zeilinger (2020)."""
+
+    region: object
+    """Q = [0, 1] x [0, 1] as a ConvexPolygon."""
+    density: object
+    """Phi = 1 (None: the uniform density)."""
+    model: object
+    """Bicycle(Ts=0.1, L=0.005): |gamma| <= pi/2.1, |theta| <= pi, |v| <= 1, |delta| <= 1."""
+    x0: np.ndarray
+    """(4, 4) initial states: the paper's positions, zero heading and steering."""
+    iterations: int
+    """100 iterations of Algorithm 1."""
+    horizon: int
+    """MPC horizon N."""
+    mpc_options: dict = field(default_factory=dict)
+    """Weights and terminal choice passed to TrackingMPC (see :func:`paper_setup`)."""
+    optimal_positions: np.ndarray = None
+    """(4, 2) the centroidal configuration reached in the paper: the 2 x 2 grid of cell centres."""
+    optimal_cost: float = None
+    """H at the 2 x 2 grid, computed with :func:`mpcc.coverage_cost` (= 1/24)."""
+
+
+def paper_setup(horizon=20):
+    """The Section 6 experiment as data.
+
+    Model and constraints are the paper's; horizon and weights are not given
+    in the paper and are chosen here:
+
+    * horizon N = 20 (2 s at Ts = 0.1): long enough for a bicycle with
+      |v| <= 1 to cross a quarter of the square and turn, short enough for
+      sub-millisecond solves with a structure-exploiting backend.
+    * MPC weights: those of :data:`PAPER_MPC_OPTIONS` (documented there).
+
+    Parameters
+    ----------
+    horizon : int
+        MPC horizon N (>= 1).
+
+    Returns
+    -------
+    PaperSetup
+    """
+    from .coverage import coverage_cost
+    from .geometry import ConvexPolygon
+    from .models import Bicycle
+
+    region = ConvexPolygon.box(0.0, 0.0, 1.0, 1.0)
+    x0 = np.array([[px, py, 0.0, 0.0] for px, py in PAPER_POSITIONS])
+    grid = np.array([[0.25, 0.25], [0.75, 0.25], [0.25, 0.75], [0.75, 0.75]])
+    return PaperSetup(
+        region=region,
+        density=None,
+        model=Bicycle(Ts=0.1, L=0.005, gamma_max=math.pi / 2.1, theta_max=math.pi,
+                      v_max=1.0, delta_max=1.0),
+        x0=x0,
+        iterations=PAPER_ITERATIONS,
+        horizon=int(horizon),
+        mpc_options=dict(PAPER_MPC_OPTIONS),
+        optimal_positions=grid,
+        optimal_cost=float(coverage_cost(grid, region)),
+    )
+
+
+PAPER_MPC_OPTIONS = {}
+"""TrackingMPC options of the reproduction (empty: TrackingMPC's defaults)."""
+
+
+def available_backends():
+    """MPC backends that build and solve the paper's problem on this machine, fastest first."""
+    from . import mpc
+
+    if hasattr(mpc, "available_backends"):
+        return list(mpc.available_backends())
+    return ["ipopt"]
+
+
+def default_backend():
+    """The backend :func:`reproduce_paper` uses when ``backend=None``.
+
+    fatrop (structure-exploiting interior point) when the MPC module provides
+    it and it is available; else IPOPT, the reference.
+    """
+    backends = available_backends()
+    return "fatrop" if "fatrop" in backends else "ipopt"
+
+
+def reproduce_paper(iterations=PAPER_ITERATIONS, backend=None, max_solver_iterations=None,
+                    progress=True, checkpoint=None, horizon=20):
+    """Run the Section 6 experiment (Algorithm 1, four bicycles, unit square).
+
+    Parameters
+    ----------
+    iterations : int
+        Iterations of Algorithm 1 (100 in the paper).
+    backend : str, optional
+        MPC backend; None picks :func:`default_backend`.
+    max_solver_iterations : int, optional
+        Cap on the solver's iterations (fault injection: a starved solver
+        fails, the robot applies its shifted previous plan and the run goes on).
+    progress : bool
+        tqdm progress bar.
+    checkpoint : path, optional
+        Checkpoint/resume file, see :func:`mpcc.simulate_mpcc`.
+    horizon : int
+        MPC horizon N (20).
+
+    Returns
+    -------
+    FleetResult
+        With ``metadata["optimal_cost"]`` = H at the 2 x 2 grid.
+    """
+    from .fleet import simulate_mpcc
+
+    setup = paper_setup(horizon=horizon)
+    if backend is None:
+        backend = default_backend()
+    options = dict(setup.mpc_options)
+    if max_solver_iterations is not None:
+        options["max_solver_iterations"] = max_solver_iterations
+    result = simulate_mpcc(
+        setup.model, setup.x0, setup.region, density=setup.density, iterations=iterations,
+        horizon=setup.horizon, backend=backend, progress=progress, checkpoint=checkpoint,
+        optimal_cost=setup.optimal_cost, **options,
+    )
+    result.metadata["experiment"] = "Carron & Zeilinger (2020), Section 6"
+    result.metadata["optimal_positions"] = setup.optimal_positions.tolist()
+    return result
