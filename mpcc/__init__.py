@@ -21,6 +21,13 @@ _EXPORTS = {
     "coverage_cost": "coverage",
     "lloyd": "coverage",
     "LloydResult": "coverage",
+    "partition": "coverage",
+    "Partition": "coverage",
+    "CellMoments": "coverage",
+    "validate_positions": "geometry",
+    "plot_partition": "plotting",
+    "plot_cost": "plotting",
+    "plot_density": "plotting",
     # Proposition 1
     "check_proposition1": "proposition1",
     "Proposition1Report": "proposition1",

@@ -1,0 +1,272 @@
+"""Cell masses, centroids, the coverage cost H of eq. (1) and Lloyd descent.
+
+For the Voronoi partition ``V(p)`` of the region (see :mod:`mpcc.geometry`) and a
+density Φ this module computes, per robot ``i``,
+
+* the mass ``m_i = ∫_{V_i} Φ``,
+* the centroid ``c_i(p) = m_i^{-1} ∫_{V_i} q Φ(q) dq`` (Section 2),
+* the cost ``H(p, V(p)) = Σ_i ∫_{V_i} ||q - p_i||^2 Φ(q) dq`` (eq. (1) with g(d) = d²),
+
+and Lloyd's descent ``p(k+1) = c(p(k))``.
+
+Every cell is a fan of triangles around its robot, and all moments are taken
+about the robot itself: ``∫ (q - p_i)`` and ``∫ ||q - p_i||²``, which avoids the
+cancellation of ``J - 2 p·S + |p|² A``. For Φ = const the triangle moments are
+closed form (exact to rounding): a triangle ``(0, a, b)`` has area
+``A = |a × b| / 2``, first moment ``A (a + b) / 3`` and polar second moment
+``A (|a|² + a·b + |b|²) / 6``. Other densities use the triangle quadrature of
+:mod:`mpcc.density`.
+
+A cell of zero mass (Φ = 0 on all of it) has no centroid; its robot stays where
+it is (``c_i = p_i``) and a ``RuntimeWarning`` names it. Zero mass over the whole
+region is an error.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from .density import UniformDensity, evaluate_density, triangle_quadrature
+from .geometry import ConvexPolygon, _check_positions, _diagram
+
+__all__ = ["CellMoments", "Partition", "LloydResult", "cell_moments", "cell_masses", "centroids",
+           "coverage_cost", "partition", "lloyd"]
+
+
+@dataclass(frozen=True)
+class CellMoments:
+    """Moments of Φ over each Voronoi cell, about each cell's robot."""
+
+    mass: np.ndarray
+    """(M,) ``∫_{V_i} Φ``."""
+    first: np.ndarray
+    """(M, 2) ``∫_{V_i} (q - p_i) Φ(q) dq``."""
+    second: np.ndarray
+    """(M,) ``∫_{V_i} ||q - p_i||² Φ(q) dq`` (robot i's term of H)."""
+
+
+@dataclass
+class Partition:
+    """The Voronoi partition with its masses, centroids and cost."""
+
+    positions: np.ndarray
+    """(M, 2) the generators p."""
+    cells: list
+    """M ConvexPolygon, ``cells[i] = V_i(p)``."""
+    masses: np.ndarray
+    """(M,) ``∫_{V_i} Φ``."""
+    centroids: np.ndarray
+    """(M, 2) ``c_i(p)`` (``p_i`` for a cell of zero mass)."""
+    cell_costs: np.ndarray
+    """(M,) ``∫_{V_i} ||q - p_i||² Φ``."""
+    cost: float
+    """H(p, V(p)) of eq. (1)."""
+
+
+@dataclass
+class LloydResult:
+    """Iterates of Lloyd descent ``p(k+1) = c(p(k))``."""
+
+    positions: np.ndarray
+    """(K+1, M, 2) p(0), ..., p(K)."""
+    costs: np.ndarray
+    """(K+1,) H(p(k), V(p(k)))."""
+    converged: bool
+    """Whether the last step moved every robot by at most ``tol * D``."""
+    iterations: int
+    """K, the number of steps taken."""
+
+
+def _uniform_moments(dg, value):
+    m = len(dg.points)
+    p = dg.points[dg.owner]
+    a, b = dg.a - p, dg.b - p
+    area = 0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    s = (area / 3.0)[:, None] * (a + b)
+    j = area / 6.0 * (np.einsum("ij,ij->i", a, a) + np.einsum("ij,ij->i", a, b) + np.einsum("ij,ij->i", b, b))
+    mass = np.bincount(dg.owner, area, minlength=m)
+    first = np.column_stack([np.bincount(dg.owner, s[:, 0], minlength=m),
+                             np.bincount(dg.owner, s[:, 1], minlength=m)])
+    second = np.bincount(dg.owner, j, minlength=m)
+    return value * mass, value * first, value * second
+
+
+def _quadrature_moments(dg, density):
+    m = len(dg.points)
+    own, nodes, w = triangle_quadrature(dg.owner, dg.points[dg.owner], dg.a, dg.b)
+    w = w * evaluate_density(density, dg.to_physical(nodes))
+    r = nodes - dg.points[own]
+    mass = np.bincount(own, w, minlength=m)
+    first = np.column_stack([np.bincount(own, w * r[:, 0], minlength=m),
+                             np.bincount(own, w * r[:, 1], minlength=m)])
+    second = np.bincount(own, w * np.einsum("ij,ij->i", r, r), minlength=m)
+    return mass, first, second
+
+
+def _moments(dg, density):
+    """Moments in the normalised frame, scaled back to physical units."""
+    if density is None:
+        mass, first, second = _uniform_moments(dg, 1.0)
+    elif isinstance(density, UniformDensity):
+        mass, first, second = _uniform_moments(dg, density.value)
+    else:
+        mass, first, second = _quadrature_moments(dg, density)
+    s = dg.scale
+    return CellMoments(mass * s ** 2, first * s ** 3, second * s ** 4)
+
+
+def _centroids_from(positions, mom):
+    mass = mom.mass
+    total = mass.sum()
+    if not total > 0:
+        raise ValueError("the density has zero mass over the region: centroids are undefined")
+    empty = mass <= 1e-300 + 1e-14 * total
+    c = np.array(positions, dtype=float, copy=True)
+    ok = ~empty
+    c[ok] += mom.first[ok] / mass[ok, None]
+    if empty.any():
+        idx = np.flatnonzero(empty)
+        warnings.warn(f"cells of robots {idx.tolist()} have zero mass; those robots keep their "
+                      f"positions as centroids", RuntimeWarning, stacklevel=3)
+    return c
+
+
+def cell_moments(positions, region, density=None):
+    """Mass, first and second moments of Φ over each Voronoi cell, about its robot.
+
+    Parameters
+    ----------
+    positions : (M, 2) array_like
+        Robot positions in ``region``.
+    region : ConvexPolygon
+    density : None, UniformDensity or callable, optional
+        Φ; None is Φ = 1 (closed form).
+
+    Returns
+    -------
+    CellMoments
+    """
+    return _moments(_diagram(positions, region), density)
+
+
+def cell_masses(positions, region, density=None):
+    """(M,) ndarray: ``∫_{V_i(p)} Φ`` for each robot (the area when Φ = 1)."""
+    return cell_moments(positions, region, density).mass
+
+
+def centroids(positions, region, density=None):
+    """Centroids ``c_i(p)`` of the Voronoi cells (Section 2).
+
+    Parameters
+    ----------
+    positions : (M, 2) array_like
+        Robot positions in ``region``.
+    region : ConvexPolygon
+    density : None, UniformDensity or callable, optional
+        Φ; None is Φ = 1, integrated exactly; a callable maps (K, 2) points to
+        (K,) non-negative values and is integrated by triangle quadrature
+        (see :mod:`mpcc.density` for its accuracy).
+
+    Returns
+    -------
+    (M, 2) ndarray
+        A robot whose cell has zero mass gets its own position (with a
+        RuntimeWarning).
+
+    Examples
+    --------
+    >>> Q = ConvexPolygon.box(0, 0, 1, 1)
+    >>> centroids([[0.25, 0.5], [0.75, 0.5]], Q).tolist()
+    [[0.25, 0.5], [0.75, 0.5]]
+    """
+    dg = _diagram(positions, region)
+    return _centroids_from(dg.positions, _moments(dg, density))
+
+
+def coverage_cost(positions, region, density=None):
+    """The coverage cost H(p, V(p)) of eq. (1) with g(d) = d².
+
+    Parameters
+    ----------
+    positions : (M, 2) array_like
+    region : ConvexPolygon
+    density : None, UniformDensity or callable, optional
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> Q = ConvexPolygon.box(0, 0, 1, 1)
+    >>> round(coverage_cost([[.25, .25], [.75, .25], [.25, .75], [.75, .75]], Q) * 24, 12)
+    1.0
+    """
+    total = cell_moments(positions, region, density)
+    if density is not None and not total.mass.sum() > 0:
+        raise ValueError("the density has zero mass over the region")
+    return float(total.second.sum())
+
+
+def partition(positions, region, density=None):
+    """The Voronoi partition with masses, centroids and cost in one pass.
+
+    Parameters
+    ----------
+    positions : (M, 2) array_like
+    region : ConvexPolygon
+    density : None, UniformDensity or callable, optional
+
+    Returns
+    -------
+    Partition
+    """
+    dg = _diagram(positions, region)
+    mom = _moments(dg, density)
+    cells = [ConvexPolygon._trusted(dg.to_physical(v)) for v in dg.all_cell_vertices()]
+    return Partition(positions=dg.positions, cells=cells, masses=mom.mass,
+                     centroids=_centroids_from(dg.positions, mom), cell_costs=mom.second, cost=float(mom.second.sum()))
+
+
+def lloyd(positions, region, density=None, iterations=100, tol=1e-10):
+    """Lloyd descent ``p(k+1) = c(p(k))``.
+
+    Parameters
+    ----------
+    positions : (M, 2) array_like
+        The start p(0).
+    region : ConvexPolygon
+    density : None, UniformDensity or callable, optional
+    iterations : int
+        The largest number of steps, >= 0.
+    tol : float
+        Stop once every robot moves by at most ``tol * D`` in a step
+        (``D`` the region diameter), >= 0.
+
+    Returns
+    -------
+    LloydResult
+    """
+    if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 0:
+        raise ValueError(f"iterations must be a non-negative integer, got {iterations!r}")
+    tol = float(tol)
+    if not (np.isfinite(tol) and tol >= 0):
+        raise ValueError(f"tol must be finite and >= 0, got {tol}")
+    p = _check_positions(positions, region)
+    path, costs = [p], []
+    converged = False
+    for _ in range(int(iterations) + 1):
+        dg = _diagram(path[-1], region, check=False)
+        mom = _moments(dg, density)
+        costs.append(float(mom.second.sum()))
+        if len(path) == int(iterations) + 1 or converged:
+            break
+        c = _centroids_from(path[-1], mom)
+        step = float(np.max(np.linalg.norm(c - path[-1], axis=1)))
+        path.append(c)
+        converged = step <= tol * region.diameter
+    return LloydResult(positions=np.array(path), costs=np.array(costs), converged=converged,
+                       iterations=len(path) - 1)
