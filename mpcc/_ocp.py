@@ -1,0 +1,233 @@
+"""The tracking-MPC problem (4)-(5) transcribed as a stage-ordered CasADi NLP.
+
+One transcription serves every backend, so IPOPT and fatrop solve literally the
+same problem.  The decision vector is in stage order::
+
+    [x_0, w_0, u_0,  x_1, w_1, u_1,  ...,  x_N, w_N]
+
+where ``w`` are the artificial steady-state variables: ``w = (r_bar, s)`` when the
+model has an explicit steady-state parametrisation (Assumption 2(1)), else
+``w = (x_bar, u_bar)`` with the equality (4h) ``x_bar = f(x_bar, u_bar)``.  ``w`` is
+carried as a constant extra state (``w_{l+1} = w_l``) so the problem is a pure
+optimal-control problem whose structure fatrop detects automatically; the
+constraint vector is in stage order too (dynamics of stage l, then its path
+constraints), with an ``equality`` flag per row.
+
+Constraint rows that are bounds on a single decision variable (boxes on x, u, s)
+are turned into simple bounds ``lbx <= z <= ubx``; rows that cannot depend on the
+decision variables are checked once here and dropped.
+
+Cost (5), summed from l = 0 so that u_0 is penalised too::
+
+    J = sum_{l=0}^{N-1} |x_l - x_bar|_Q^2 + |u_l - u_bar|_R^2  +  l_N(x_N - x_bar)  +  l_t(r_bar - r)
+
+with ``l_N = |.|_P^2`` for the ellipsoid terminal set and 0 otherwise, and
+``l_t = w_t |.|^2`` (quadratic) or ``w_t (sqrt(|.|^2 + eps^2) - eps)`` (norm: a
+smoothed Euclidean norm, Ferramosca's exact-penalty offset cost; eps is
+documented in :class:`mpcc.TrackingMPC`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+_BOUND_TOL = 1e-12
+
+
+@dataclass
+class StageOCP:
+    """Symbolic NLP plus the index maps needed to pack and unpack it."""
+
+    nlp: dict
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+    equality: list
+    idx_x: np.ndarray          # (N+1, nx) positions of x_l in the decision vector
+    idx_w: np.ndarray          # (N+1, nw)
+    idx_u: np.ndarray          # (N, nu)
+    g_stage: list              # per stage (start, stop) of its rows in g
+    xbar: ca.Function          # w -> (x_bar, u_bar, r_bar)
+    nw: int
+    tightening_x: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    tightening_u: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+class _Builder:
+    """Accumulates stage-ordered variables and constraints."""
+
+    def __init__(self):
+        self.z, self.lbx, self.ubx = [], [], []
+        self.g, self.lbg, self.ubg, self.eq = [], [], [], []
+        self.n = 0
+
+    def var(self, name, size):
+        sym = ca.SX.sym(name, size)
+        self.z.append(sym)
+        self.lbx.append(np.full(size, -np.inf))
+        self.ubx.append(np.full(size, np.inf))
+        idx = np.arange(self.n, self.n + size)
+        self.n += size
+        return sym, idx
+
+    def _bound(self, idx, lo=None, hi=None):
+        lbx = np.concatenate(self.lbx)
+        ubx = np.concatenate(self.ubx)
+        if lo is not None:
+            lbx[idx] = np.maximum(lbx[idx], lo)
+        if hi is not None:
+            ubx[idx] = np.minimum(ubx[idx], hi)
+        self.lbx, self.ubx = [lbx], [ubx]
+
+    def equal(self, expr):
+        expr = ca.vec(expr)
+        self.g.append(expr)
+        self.lbg.append(np.zeros(expr.numel()))
+        self.ubg.append(np.zeros(expr.numel()))
+        self.eq += [True] * expr.numel()
+
+    def upper(self, expr, ub, variables, indices, what):
+        """Impose ``expr <= ub`` row-wise; single-variable linear rows become bounds."""
+        expr = ca.vec(expr)
+        ub = np.asarray(ub, dtype=float).reshape(-1)
+        allv = ca.vertcat(*variables)
+        allidx = np.concatenate(indices)
+        keep, keep_ub = [], []
+        for i in range(expr.numel()):
+            e = expr[i]
+            if not ca.depends_on(e, allv):
+                val = float(ca.evalf(e))
+                if val > ub[i] + 1e-9:
+                    raise ValueError(f"{what} row {i} cannot be met: {val:.6g} > {ub[i]:.6g}")
+                continue
+            jac = ca.jacobian(e, allv)
+            if jac.nnz() == 1 and not ca.depends_on(jac, allv):
+                col = int(jac.sparsity().get_col()[0])
+                a = float(ca.evalf(jac[0, col]))
+                c = float(ca.evalf(ca.substitute(e, allv, ca.DM.zeros(allv.numel()))))
+                if abs(a) > _BOUND_TOL:
+                    limit = (ub[i] - c) / a
+                    if a > 0:
+                        self._bound(allidx[col], hi=limit)
+                    else:
+                        self._bound(allidx[col], lo=limit)
+                    continue
+            keep.append(e)
+            keep_ub.append(ub[i])
+        if keep:
+            self.g.append(ca.vertcat(*keep))
+            self.lbg.append(np.full(len(keep), -np.inf))
+            self.ubg.append(np.array(keep_ub))
+            self.eq += [False] * len(keep)
+
+    def rows(self):
+        return sum(int(ca.vec(g).numel()) for g in self.g)
+
+
+def _steady_map(model):
+    """Symbols w and expressions (x_bar, u_bar, r_bar) of the artificial steady state."""
+    if model.steady_function is not None:
+        nw = model.p + model.n_steady
+        w = ca.SX.sym("w", nw)
+        xb, ub = model.steady_function(w[:model.p], w[model.p:])
+        return w, xb, ub, w[:model.p], None
+    nw = model.nx + model.nu
+    w = ca.SX.sym("w", nw)
+    xb, ub = w[:model.nx], w[model.nx:]
+    return w, xb, ub, ca.mtimes(ca.DM(model.C), xb), xb - model.function(xb, ub)
+
+
+def ellipsoid_tightening(A, P, alpha, K=None):
+    """Margins ``sqrt(alpha a_j' M a_j)`` with ``M = P^-1`` (or ``K P^-1 K'``).
+
+    The support function of ``{d : d'Pd <= alpha}`` in direction a is
+    ``sqrt(alpha a' P^-1 a)``, so ``A x_bar <= b - margin`` keeps the whole
+    terminal ellipsoid around x_bar inside ``A x <= b``.
+    """
+    Pinv = np.linalg.inv(P)
+    M = Pinv if K is None else K @ Pinv @ K.T
+    return np.sqrt(np.maximum(alpha * np.einsum("ij,jk,ik->i", A, M, A), 0.0))
+
+
+def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
+                    ingredients=None, norm_epsilon=1e-4):
+    """Transcribe problem (4)-(5) for ``model``; see the module docstring."""
+    N, nx, nu = horizon, model.nx, model.nu
+    B = _Builder()
+    x0p = ca.SX.sym("x0", nx)
+    rp = ca.SX.sym("r", model.p)
+    wsym, xb_e, ub_e, rb_e, ss_res = _steady_map(model)
+    nw = wsym.numel()
+    steady = ca.Function("steady", [wsym], [xb_e, ub_e, rb_e], ["w"], ["x_bar", "u_bar", "r_bar"])
+
+    if terminal == "ellipsoid":
+        P = np.asarray(ingredients.P, dtype=float)
+        alpha = float(ingredients.alpha)
+        K = np.asarray(ingredients.K, dtype=float)
+        tight_x = ellipsoid_tightening(model.A_x, P, alpha) if model.A_x.shape[0] else np.zeros(0)
+        tight_u = ellipsoid_tightening(model.A_u, P, alpha, K) if model.A_u.shape[0] else np.zeros(0)
+    else:
+        tight_x = np.zeros(model.A_x.shape[0])
+        tight_u = np.zeros(model.A_u.shape[0])
+
+    Qd, Rd = ca.DM(Q), ca.DM(R)
+    xs, ws, us = [], [], []
+    idx_x, idx_w, idx_u, g_stage = [], [], [], []
+    cost = 0
+    for k in range(N + 1):
+        start = B.rows()
+        xk, ix = B.var(f"x{k}", nx)
+        wk, iw = B.var(f"w{k}", nw)
+        xs.append(xk), ws.append(wk), idx_x.append(ix), idx_w.append(iw)
+        xb, ub, rb = steady(wk)
+        if k > 0:
+            # dynamics of the previous stage (4d) and the constant steady state
+            B.equal(xk - model.function(xs[k - 1], us[k - 1]))
+            B.equal(wk - ws[k - 1])
+            g_stage[-1] = (g_stage[-1][0], B.rows())
+            start = B.rows()
+        if k == 0:
+            B.equal(xk - x0p)                                   # (4c)
+            if model.A_x.shape[0]:
+                B.upper(model.A_x @ xb, model.b_x - tight_x, [wk], [iw], "steady-state x_bar in X")
+            if model.A_u.shape[0]:
+                B.upper(model.A_u @ ub, model.b_u - tight_u, [wk], [iw], "steady-state u_bar in U")
+            if model.steady_function is not None and model.n_steady:
+                B._bound(iw[model.p:], lo=model.steady_lower, hi=model.steady_upper)
+            if ss_res is not None:                              # (4h), implicit form only
+                B.equal(ca.substitute(ss_res, wsym, wk))
+            d = rb - rp
+            if target_cost == "quadratic":
+                cost += target_weight * ca.sumsqr(d)
+            else:
+                cost += target_weight * (ca.sqrt(ca.sumsqr(d) + norm_epsilon ** 2) - norm_epsilon)
+        elif k < N or terminal == "none":
+            if model.A_x.shape[0]:                              # (4e), state part
+                B.upper(model.A_x @ xk, model.b_x, [xk], [ix], f"state constraint at stage {k}")
+        if k < N:
+            uk, iu = B.var(f"u{k}", nu)
+            us.append(uk), idx_u.append(iu)
+            if model.A_u.shape[0]:                              # (4e), input part
+                B.upper(model.A_u @ uk, model.b_u, [uk], [iu], f"input constraint at stage {k}")
+            dx, du = xk - xb, uk - ub
+            cost += ca.bilin(Qd, dx, dx) + ca.bilin(Rd, du, du)
+        else:                                                   # (4f)
+            dx = xk - xb
+            if terminal == "steady-state":
+                B.equal(dx)
+            elif terminal == "ellipsoid":
+                Pd = ca.DM(P)
+                B.upper(ca.bilin(Pd, dx, dx), np.array([alpha]), [xk, wk], [ix, iw], "terminal ellipsoid")
+                cost += ca.bilin(Pd, dx, dx)
+        g_stage.append((start, B.rows()))
+
+    nlp = {"x": ca.vertcat(*B.z), "p": ca.vertcat(x0p, rp), "f": cost,
+           "g": ca.vertcat(*B.g) if B.g else ca.SX(0, 1)}
+    return StageOCP(nlp=nlp, lbx=np.concatenate(B.lbx), ubx=np.concatenate(B.ubx),
+                    lbg=np.concatenate(B.lbg), ubg=np.concatenate(B.ubg), equality=B.eq,
+                    idx_x=np.array(idx_x), idx_w=np.array(idx_w), idx_u=np.array(idx_u),
+                    g_stage=g_stage, xbar=steady, nw=nw, tightening_x=tight_x, tightening_u=tight_u)

@@ -1,0 +1,477 @@
+"""The nonlinear tracking MPC of problem (4)-(5) (Ferramosca et al. 2009), one robot.
+
+:class:`TrackingMPC` builds the CasADi NLP once (SX, with the initial state x0
+and the reference r as parameters) and :meth:`TrackingMPC.solve` is a cheap,
+stateless call apart from an explicit warm start, so one object serves every
+robot that shares a model.  The transcription lives in :mod:`mpcc._ocp`; the
+backends are IPOPT (the reference) and fatrop (a structure-exploiting
+interior-point solver shipped as a CasADi plugin).
+
+Solver outcomes are data, not exceptions: a failed solve returns the shifted
+previous plan (followed by the terminal law) with ``success=False`` and
+``fallback=True``.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ._ocp import build_stage_ocp
+from .models import Model
+
+__all__ = ["TrackingMPC", "MPCSolution"]
+
+TERMINALS = ("steady-state", "ellipsoid", "none")
+TARGET_COSTS = ("norm", "quadratic")
+BACKENDS = ("ipopt", "fatrop")
+_FEAS_TOL = 1e-6
+
+
+@dataclass
+class MPCSolution:
+    """Result of one solve of problem (4).
+
+    Attributes
+    ----------
+    u0 : (nu,) ndarray
+        Input to apply now (the receding-horizon law kappa(x, r)).
+    x_pred : (N+1, nx) ndarray
+        Predicted states, ``x_pred[0] = x0``.
+    u_pred : (N, nu) ndarray
+        Predicted inputs.
+    x_bar : (nx,) ndarray
+        Artificial steady state.
+    u_bar : (nu,) ndarray
+        Its input.
+    r_bar : (p,) ndarray
+        Artificial reference ``C x_bar``.
+    cost : float
+        Optimal value of (5) (NaN-free; for a fallback, the cost of the plan returned).
+    success : bool
+        The solver converged and the plan meets every constraint to 1e-6.
+    status : str
+        The solver's return word (e.g. ``"Solve_Succeeded"``), or why the plan was rejected.
+    solve_time : float
+        Wall time of the solver call [s].
+    iterations : int
+        Solver iterations.
+    fallback : bool
+        True when ``u0``/``u_pred`` are the shifted previous plan (or the hold input)
+        rather than a fresh optimum.
+    w : (nw,) ndarray
+        Steady-state decision variables (``(r_bar, s)``), used for warm starts.
+    x0, reference : ndarray
+        The data this solution was computed for.
+    """
+
+    u0: np.ndarray
+    x_pred: np.ndarray
+    u_pred: np.ndarray
+    x_bar: np.ndarray
+    u_bar: np.ndarray
+    r_bar: np.ndarray
+    cost: float
+    success: bool
+    status: str
+    solve_time: float
+    iterations: int
+    fallback: bool
+    w: np.ndarray = field(default=None, repr=False)
+    x0: np.ndarray = field(default=None, repr=False)
+    reference: np.ndarray = field(default=None, repr=False)
+    lam_g: np.ndarray = field(default=None, repr=False)
+    lam_x: np.ndarray = field(default=None, repr=False)
+
+
+def _weight(W, n, name, definite):
+    W = np.asarray(W, dtype=float)
+    if W.ndim == 1:
+        W = np.diag(W)
+    if W.shape != (n, n):
+        raise ValueError(f"{name} must be ({n}, {n}) or a length-{n} diagonal, got shape {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise ValueError(f"{name} has non-finite entries")
+    if not np.allclose(W, W.T, rtol=0, atol=1e-12 * max(1.0, np.abs(W).max())):
+        raise ValueError(f"{name} must be symmetric")
+    lam = np.linalg.eigvalsh(W)
+    if definite and lam.min() <= 0:
+        raise ValueError(f"{name} must be positive definite, smallest eigenvalue {lam.min():.3g}")
+    if lam.min() < -1e-12 * max(1.0, np.abs(lam).max()):
+        raise ValueError(f"{name} must be positive semidefinite, smallest eigenvalue {lam.min():.3g}")
+    return 0.5 * (W + W.T)
+
+
+class TrackingMPC:
+    """Tracking MPC (4)-(5) for one robot model, built once, solved many times.
+
+    Parameters
+    ----------
+    model : Model
+        Robot model; its state constraints should already contain the region
+        (``model.with_region(region)``).
+    horizon : int
+        N >= 1.
+    Q : (nx, nx) or (nx,) array_like, optional
+        Stage state weight (symmetric PSD).  Default: 10 on the position, 0.01 on
+        the other states (for the bicycle: heading and steering are only weakly
+        tied to the free steady heading/steering).
+    R : (nu, nu) or (nu,) array_like, optional
+        Stage input weight (symmetric PD).  Default 0.1 I.
+    target_weight : float
+        Weight w_t of the target cost l_t (default 100).  With the norm it must
+        exceed the sensitivity of the tracking cost to r_bar for the exact
+        penalty to put r_bar on the reference; 100 does for the paper's set-up.
+    target_cost : {"norm", "quadratic"}
+        ``"norm"`` (default): ``w_t (sqrt(|r_bar - r|^2 + eps^2) - eps)``, a smoothed
+        Euclidean norm (Ferramosca's offset cost) with ``eps = norm_epsilon``, which
+        reaches the reference also for nonholonomic robots.  ``"quadratic"``:
+        ``w_t |r_bar - r|^2``, which leaves a nonholonomic robot parked short.
+    terminal : {"steady-state", "ellipsoid", "none"}
+        ``"steady-state"`` (default): ``x_N = x_bar`` on the steady-state manifold (for
+        the bicycle: at rest at r_bar with free heading and steering), zero
+        terminal cost, terminal law ``u = u_bar``.  ``"ellipsoid"``:
+        ``(x_N - x_bar)'P(x_N - x_bar) <= alpha`` with cost ``|x_N - x_bar|_P^2`` and law
+        ``u_bar + K (x - x_bar)`` from ``ingredients``; the steady state is tightened
+        so the ellipsoid lies in X and its feedback in U.  ``"none"``: no terminal
+        ingredient (teaching only, no guarantee).
+    ingredients : object with ``.P``, ``.alpha``, ``.K``, optional
+        Required for ``terminal="ellipsoid"`` (e.g. from :func:`mpcc.terminal_ingredients`).
+        They must have been computed for this model at rest; by Assumption 1 they
+        then hold at every position.
+    backend : {"ipopt", "fatrop"}
+        NLP solver.
+    max_solver_iterations : int, optional
+        Iteration cap (default 200 for IPOPT, 500 for fatrop); small values inject faults.
+    solver_options : dict, optional
+        Extra options merged into the backend's option dict (``{"ipopt.tol": 1e-10}``).
+    norm_epsilon : float
+        Smoothing of the norm target cost (default 1e-5).
+
+    Examples
+    --------
+    >>> import mpcc
+    >>> square = mpcc.ConvexPolygon.box(0, 0, 1, 1)               # doctest: +SKIP
+    >>> mpc = mpcc.TrackingMPC(mpcc.Bicycle().with_region(square))  # doctest: +SKIP
+    >>> sol = mpc.solve([0.1, 0.1, 0, 0], [0.7, 0.4])              # doctest: +SKIP
+    >>> sol2 = mpc.solve(mpc.model.step(sol.x0, sol.u0), [0.7, 0.4], warm_start=sol)  # doctest: +SKIP
+    """
+
+    def __init__(self, model, horizon=20, Q=None, R=None, target_weight=100.0,
+                 target_cost="norm", terminal="steady-state", ingredients=None,
+                 backend="ipopt", max_solver_iterations=None, solver_options=None,
+                 norm_epsilon=1e-5):
+        if not isinstance(model, Model):
+            raise ValueError(f"model must be an mpcc.Model, got {type(model).__name__}")
+        if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
+            raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
+        if target_cost not in TARGET_COSTS:
+            raise ValueError(f"target_cost must be one of {TARGET_COSTS}, got {target_cost!r}")
+        if terminal not in TERMINALS:
+            raise ValueError(f"terminal must be one of {TERMINALS}, got {terminal!r}")
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        if backend == "fatrop" and not ca.has_nlpsol("fatrop"):
+            raise ValueError("backend 'fatrop' is not available in this CasADi build")
+        target_weight = float(target_weight)
+        if not (np.isfinite(target_weight) and target_weight >= 0):
+            raise ValueError(f"target_weight must be finite and non-negative, got {target_weight}")
+        norm_epsilon = float(norm_epsilon)
+        if not (np.isfinite(norm_epsilon) and norm_epsilon > 0):
+            raise ValueError(f"norm_epsilon must be positive, got {norm_epsilon}")
+        if max_solver_iterations is not None:
+            if isinstance(max_solver_iterations, bool) or int(max_solver_iterations) != max_solver_iterations \
+                    or max_solver_iterations < 1:
+                raise ValueError(f"max_solver_iterations must be a positive integer, got {max_solver_iterations!r}")
+            max_solver_iterations = int(max_solver_iterations)
+        if solver_options is not None and not isinstance(solver_options, dict):
+            raise ValueError("solver_options must be a dict")
+        nx, nu = model.nx, model.nu
+        if Q is None:
+            Q = 0.01 * np.eye(nx) + (10.0 - 0.01) * model.C.T @ model.C
+        if R is None:
+            R = 0.1 * np.eye(nu)
+        self.Q = _weight(Q, nx, "Q", definite=False)
+        self.R = _weight(R, nu, "R", definite=True)
+        if terminal == "ellipsoid":
+            if ingredients is None or not all(hasattr(ingredients, a) for a in ("P", "alpha", "K")):
+                raise ValueError("terminal='ellipsoid' needs ingredients with .P, .alpha and .K")
+            P = np.asarray(ingredients.P, dtype=float)
+            K = np.asarray(ingredients.K, dtype=float)
+            if P.shape != (nx, nx) or K.shape != (nu, nx):
+                raise ValueError(f"ingredients.P must be ({nx}, {nx}) and .K ({nu}, {nx}); "
+                                 f"got {P.shape} and {K.shape}")
+            _weight(P, nx, "ingredients.P", definite=True)
+            if not (np.isfinite(float(ingredients.alpha)) and float(ingredients.alpha) > 0):
+                raise ValueError(f"ingredients.alpha must be positive, got {ingredients.alpha!r}")
+            self._K = K
+        elif ingredients is not None:
+            raise ValueError(f"ingredients are only used with terminal='ellipsoid', not {terminal!r}")
+        self.model = model
+        self.horizon = int(horizon)
+        self.target_weight = target_weight
+        self.target_cost = target_cost
+        self.terminal = terminal
+        self.ingredients = ingredients
+        self.backend = backend
+        self.norm_epsilon = norm_epsilon
+        self.max_solver_iterations = max_solver_iterations
+        self.solver_options = dict(solver_options or {})
+        self.ocp = build_stage_ocp(model, self.horizon, self.Q, self.R, target_weight, target_cost,
+                                   terminal, ingredients, norm_epsilon)
+        self._cost_fn = ca.Function("J", [self.ocp.nlp["x"], self.ocp.nlp["p"]], [self.ocp.nlp["f"]])
+        # IPOPT is always built: it is the reference backend and rescues a failed fatrop solve
+        self._solvers = {"ipopt": self._make_solver("ipopt")}
+        if backend == "fatrop":
+            self._solvers["fatrop"] = self._make_solver("fatrop")
+
+    # ---------------------------------------------------------------- backends
+    def _solver_options(self, backend):
+        cap = self.max_solver_iterations
+        if backend == "ipopt":
+            # warm-start settings also serve cold starts from the hold guess: measured
+            # on the bicycle, mu_init = 1e-3 converged more often than IPOPT's default 0.1
+            opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
+                    "ipopt.max_iter": cap or 300,
+                    "ipopt.warm_start_init_point": "yes",
+                    "ipopt.warm_start_bound_push": 1e-6,
+                    "ipopt.warm_start_mult_bound_push": 1e-6,
+                    "ipopt.mu_init": 1e-3,
+                    "ipopt.tol": 1e-9}
+        else:
+            # fatrop detects the OCP structure from the stage-ordered problem
+            opts = {"structure_detection": "auto", "equality": self.ocp.equality,
+                    "print_time": False, "expand": True,
+                    "fatrop": {"print_level": 0, "max_iter": cap or 300,
+                               "tol": 1e-9, "mu_init": 1e-2}}
+        prefix = backend + "."
+        for key, val in self.solver_options.items():
+            if backend == "fatrop" and key.startswith(prefix):
+                opts["fatrop"][key[len(prefix):]] = val
+            elif key.startswith(prefix) or "." not in key:
+                opts[key] = val
+        return opts
+
+    def _make_solver(self, backend):
+        try:
+            return ca.nlpsol(f"mpc_{backend}", backend, self.ocp.nlp, self._solver_options(backend))
+        except RuntimeError as exc:
+            raise ValueError(f"could not build the {backend} solver: {exc}") from exc
+
+    # ------------------------------------------------------------------ solve
+    def _terminal_law(self, x, x_bar, u_bar):
+        if self.terminal == "ellipsoid":
+            return u_bar + self._K @ (x - x_bar)
+        return u_bar
+
+    def _hold_steady(self, x0):
+        """Steady-state variables w of the steady state at the robot's position."""
+        m = self.model
+        if m.steady_function is not None:
+            s = np.clip(np.zeros(m.n_steady), m.steady_lower, m.steady_upper)
+            return np.concatenate([m.C @ x0, s])
+        return np.concatenate([x0, np.zeros(m.nu)])
+
+    def _initial_guess(self, x0, warm_start):
+        """Primal (and dual) initial point: the shifted previous plan, or x0 held."""
+        o, N = self.ocp, self.horizon
+        z = np.zeros(self.ocp.nlp["x"].numel())
+        lam_g = lam_x = None
+        if warm_start is not None:
+            xs, us, w = self._shift(warm_start)
+            xs = xs.copy()
+            xs[0] = x0
+            lam_g, lam_x = warm_start.lam_g, warm_start.lam_x
+            if lam_g is not None:
+                lam_g, lam_x = self._shift_duals(lam_g, lam_x)
+        else:
+            w = self._hold_steady(x0)
+            xs = np.tile(x0, (N + 1, 1))
+            us = np.tile(np.asarray(o.xbar(w)[1]).ravel(), (N, 1))
+        z[o.idx_x] = xs
+        z[o.idx_w] = w
+        z[o.idx_u] = us
+        return z, lam_g, lam_x
+
+    def _shift(self, sol):
+        """The previous plan moved one step ahead, closed with the terminal law."""
+        m = self.model
+        x_last = sol.x_pred[-1]
+        u_last = self._terminal_law(x_last, sol.x_bar, sol.u_bar)
+        us = np.vstack([sol.u_pred[1:], u_last])
+        xs = np.vstack([sol.x_pred[1:], m.step(x_last, u_last)])
+        return xs, us, sol.w
+
+    def _shift_duals(self, lam_g, lam_x):
+        """Shift multipliers by one stage where stages have identical layout."""
+        stages = self.ocp.g_stage
+        lam_g = lam_g.copy()
+        lam_x = lam_x.copy()
+        N = self.horizon
+        # stages 1..N-1 share one layout (dynamics + path rows)
+        for k in range(1, N - 1):
+            a, b = stages[k]
+            c, d = stages[k + 1]
+            if b - a == d - c:
+                lam_g[a:b] = lam_g[c:d]
+        o = self.ocp
+        for k in range(1, N - 1):
+            lam_x[o.idx_x[k]] = lam_x[o.idx_x[k + 1]]
+            lam_x[o.idx_u[k]] = lam_x[o.idx_u[k + 1]]
+        return lam_g, lam_x
+
+    def _validate(self, x0, reference):
+        m = self.model
+        x0 = m.validate_state(x0, "x0")
+        reference = np.asarray(reference, dtype=float)
+        if reference.shape != (m.p,):
+            raise ValueError(f"reference must have shape ({m.p},), got {reference.shape}")
+        if not np.all(np.isfinite(reference)):
+            raise ValueError(f"reference has non-finite entries: {reference}")
+        return x0, reference
+
+    def solve(self, x0, reference, warm_start=None):
+        """Solve problem (4) for state ``x0`` and reference ``reference``.
+
+        Parameters
+        ----------
+        x0 : (nx,) array_like
+            Current state; must satisfy the state constraints (else ``ValueError``).
+        reference : (p,) array_like
+            Reference position r (the centroid in Algorithm 1).
+        warm_start : MPCSolution, optional
+            The previous solution for this robot; it is shifted one step and used
+            as the initial point, and it is the fallback plan if this solve fails.
+
+        Returns
+        -------
+        MPCSolution
+            On failure ``success=False``, ``fallback=True`` and the shifted previous
+            plan (``u_pred[1:]`` then the terminal law at ``x_N``); with no previous
+            plan the robot holds its steady state at its current position
+            (``u_bar`` of ``x_bar = (C x0, s0)``, ``s0`` = 0 clipped to the s box; for
+            the bicycle and unicycle ``u = 0`` keeps every state exactly where it is).
+        """
+        x0, reference = self._validate(x0, reference)
+        if warm_start is not None and not isinstance(warm_start, MPCSolution):
+            raise ValueError("warm_start must be an MPCSolution (or None)")
+        if warm_start is not None and (warm_start.x_pred.shape != (self.horizon + 1, self.model.nx)
+                                       or warm_start.w is None or warm_start.w.shape != (self.ocp.nw,)):
+            raise ValueError("warm_start comes from a TrackingMPC with another model or horizon")
+        z0, lam_g, lam_x = self._initial_guess(x0, warm_start)
+        p = np.concatenate([x0, reference])
+        best, statuses, total_time, total_iter = None, [], 0.0, 0
+        attempts = [(z0, lam_g, lam_x)]
+        while attempts:
+            z_init, lg, lx = attempts.pop(0)
+            sol, status, dt, its = self._attempt(z_init, lg, lx, p, x0, reference)
+            total_time += dt
+            total_iter += its
+            statuses.append(status)
+            if sol is not None and (best is None or sol.cost < best.cost - 1e-12):
+                best = sol
+            if best is not None and not attempts and len(statuses) == 1 and self._stalled(best, x0):
+                # at rest with the reference elsewhere, the NLP has a stationary point where
+                # no input moves the robot to first order (e.g. a bicycle facing
+                # perpendicular to its reference); a perturbed start escapes it
+                attempts.append((self._perturbed_guess(x0, best.w), None, None))
+        if best is not None:
+            best.solve_time, best.iterations = total_time, total_iter
+            return best
+        return self._fallback(x0, reference, warm_start, statuses[-1], total_time, total_iter)
+
+    def _attempt(self, z_init, lam_g, lam_x, p, x0, reference):
+        """One solve, with IPOPT rescuing a failed fatrop solve; (solution or None, status, time, iters)."""
+        args = dict(x0=z_init, p=p, lbx=self.ocp.lbx, ubx=self.ocp.ubx, lbg=self.ocp.lbg, ubg=self.ocp.ubg)
+        if lam_g is not None:
+            args.update(lam_g0=lam_g, lam_x0=lam_x)
+        order = [self.backend] + (["ipopt"] if self.backend != "ipopt" else [])
+        total_time, total_iter, words = 0.0, 0, []
+        for name in order:
+            solver = self._solvers[name]
+            t0 = time.perf_counter()
+            try:
+                res = solver(**args)
+                stats = solver.stats()
+                ok = bool(stats.get("success", False))
+                word = str(stats.get("unified_return_status" if name == "fatrop" else "return_status",
+                                     "unknown"))
+            except RuntimeError as exc:  # a solver crash is an outcome too
+                res, stats, ok = None, {}, False
+                word = "solver_error: " + str(exc).splitlines()[0]
+            total_time += time.perf_counter() - t0
+            total_iter += int(stats.get("iter_count", 0))
+            words.append(word if name == self.backend else f"{name}: {word}")
+            if res is None or not ok:
+                continue
+            z = np.asarray(res["x"]).ravel()
+            sol = self._unpack(z, x0, reference, np.asarray(res["lam_g"]).ravel(),
+                               np.asarray(res["lam_x"]).ravel(), ", ".join(words), 0.0, 0)
+            problem = self._check(sol, z)
+            if problem is None:
+                return sol, sol.status, total_time, total_iter
+            words[-1] += f" -> rejected: {problem}"
+        return None, ", ".join(words), total_time, total_iter
+
+    def _stalled(self, sol, x0):
+        """The plan does not move the robot although its target is elsewhere."""
+        still = np.max(np.abs(sol.u_pred - sol.u_bar)) < 1e-6
+        parked = np.linalg.norm(sol.r_bar - self.model.C @ x0) < 1e-6
+        return bool(still and parked and np.linalg.norm(sol.reference - sol.r_bar) > 1e-3)
+
+    def _perturbed_guess(self, x0, w):
+        """Rollout of a small deterministic input wiggle around u_bar (breaks symmetric stalls)."""
+        o, N, m = self.ocp, self.horizon, self.model
+        u_bar = np.asarray(o.xbar(w)[1]).ravel()
+        l, j = np.arange(N)[:, None], np.arange(m.nu)[None, :]
+        us = u_bar + 0.01 * np.cos(0.7 * l * (j + 1) + j)
+        z = np.zeros(o.nlp["x"].numel())
+        z[o.idx_x], z[o.idx_w], z[o.idx_u] = m.simulate(x0, us), w, us
+        return z
+
+    def _unpack(self, z, x0, reference, lam_g, lam_x, status, solve_time, iterations):
+        o = self.ocp
+        w = z[o.idx_w[0]]
+        xb, ub, rb = (np.asarray(v, dtype=float).ravel() for v in o.xbar(w))
+        x_pred, u_pred = z[o.idx_x], z[o.idx_u]
+        cost = float(self._cost_fn(z, np.concatenate([x0, reference])))
+        return MPCSolution(u0=u_pred[0].copy(), x_pred=x_pred, u_pred=u_pred, x_bar=xb, u_bar=ub,
+                           r_bar=rb, cost=cost, success=True, status=status, solve_time=solve_time,
+                           iterations=iterations, fallback=False, w=w, x0=x0, reference=reference,
+                           lam_g=lam_g, lam_x=lam_x)
+
+    def _check(self, sol, z):
+        """Reject a 'converged' plan that is not finite or breaks a constraint by > 1e-6."""
+        if not np.all(np.isfinite(z)):
+            return "non_finite_solution"
+        m = self.model
+        viol = max(float(np.max(m.input_violation(sol.u_pred), initial=0.0)),
+                   float(np.max(m.state_violation(sol.x_pred[1:]), initial=0.0)))
+        dyn = max(float(np.max(np.abs(m.step(sol.x_pred[k], sol.u_pred[k]) - sol.x_pred[k + 1])))
+                  for k in range(self.horizon))
+        if viol > _FEAS_TOL or dyn > _FEAS_TOL:
+            return f"infeasible_plan(constraint {viol:.2g}, dynamics {dyn:.2g})"
+        return None
+
+    def _fallback(self, x0, reference, warm_start, status, solve_time, iterations):
+        m = self.model
+        if warm_start is not None:
+            _, us, w = self._shift(warm_start)
+        else:
+            w = self._hold_steady(x0)
+            us = np.tile(np.asarray(self.ocp.xbar(w)[1]).ravel(), (self.horizon, 1))
+        xb, ub, rb = (np.asarray(v, dtype=float).ravel() for v in self.ocp.xbar(w))
+        xs = m.simulate(x0, us)
+        z = np.zeros(self.ocp.nlp["x"].numel())
+        z[self.ocp.idx_x], z[self.ocp.idx_u], z[self.ocp.idx_w] = xs, us, w
+        cost = float(self._cost_fn(z, np.concatenate([x0, reference])))
+        return MPCSolution(u0=us[0].copy(), x_pred=xs, u_pred=us, x_bar=xb, u_bar=ub, r_bar=rb,
+                           cost=cost, success=False, status=status, solve_time=solve_time,
+                           iterations=iterations, fallback=True, w=w, x0=x0, reference=reference)
+
+    def __repr__(self):
+        return (f"TrackingMPC(model={self.model.name!r}, horizon={self.horizon}, backend={self.backend!r}, "
+                f"terminal={self.terminal!r}, target_cost={self.target_cost!r})")
