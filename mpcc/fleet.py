@@ -148,6 +148,9 @@ class FleetResult:
     predictions: np.ndarray
     """(K, M, N+1, nx) predicted state trajectory of each robot's MPC at iteration k
     (size 0 along axis 2 when predictions were not recorded)."""
+    planned_inputs: np.ndarray
+    """(K, M, N, nu) predicted input sequence of each robot's MPC at iteration k (its
+    first row is ``inputs[k]``; size 0 along axis 2 when predictions were not recorded)."""
     artificial_references: np.ndarray
     """(K, M, 2) the MPC's artificial reference r_bar_i at iteration k."""
     state_violation: np.ndarray
@@ -358,6 +361,7 @@ class FleetResult:
             "solver_iterations": ((K, M), "i"),
             "fallback": ((K, M), "b"),
             "predictions": (pred.shape, "f"),
+            "planned_inputs": ((K, M, max(pred.shape[2] - 1, 0), nu), "f"),
             "artificial_references": ((K, M, 2), "f"),
             "state_violation": ((K1, M), "f"),
             "input_violation": ((K, M), "f"),
@@ -545,10 +549,13 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         ``gate_tol`` : float
             Tolerance of :func:`reference_gate`; default ``GATE_TOL`` times
             max(1, region diameter).
-        ``parallel`` : None, int or concurrent.futures.Executor
-            Map the robots' local solves over a thread pool (an int is its
-            number of workers).  Results are identical to the serial run;
-            whether it is faster depends on the solver releasing the GIL.
+        ``parallel`` : None or int
+            Number of threads for the robots' local solves (lines 3-7).  The
+            robots are split into that many contiguous groups; each group gets
+            its own TrackingMPC objects, because one CasADi solver must not be
+            called from two threads at once (it crashes), while distinct ones
+            run concurrently (CasADi releases the GIL).  Results are bit for
+            bit those of the serial run.
         ``callback`` : callable(k, result_so_far)
             Called after every iteration with a truncated FleetResult view
             (e.g. for live plots); must not mutate it.
@@ -631,7 +638,11 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         except ValueError as exc:
             raise ValueError(f"robot {i}: initial state outside its constraints: {exc}") from exc
 
-    # Build once, solve many: one TrackingMPC per (model object, per-robot options).
+    # Build once, solve many: one TrackingMPC per (model object, per-robot options,
+    # worker thread).
+    workers = _check_workers(fleet_opts.get("parallel"), M)
+    groups = [g.tolist() for g in np.array_split(np.arange(M), workers)]
+    group_of = {i: gi for gi, g in enumerate(groups) for i in g}
     common = dict(options)
     if horizon is not None:
         common["horizon"] = horizon
@@ -640,7 +651,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     controllers, robot_controllers = {}, []
     for i, m in enumerate(models):
         ro = robot_options[i] or {}
-        key = (id(m), _options_key(ro))
+        key = (id(m), _options_key(ro), group_of[i])
         if key not in controllers:
             controllers[key] = TrackingMPC(robot_models[i], **{**common, **ro})
         robot_controllers.append(controllers[key])
@@ -690,6 +701,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         "solver_iterations": np.zeros((K, M), dtype=np.int64),
         "fallback": np.zeros((K, M), dtype=bool),
         "predictions": np.zeros((K, M, n_pred, nx)),
+        "planned_inputs": np.zeros((K, M, max(n_pred - 1, 0), nu)),
         "artificial_references": np.zeros((K, M, 2)),
         "state_violation": np.zeros((K + 1, M)),
         "input_violation": np.zeros((K, M)),
@@ -734,7 +746,14 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         arr["errors"][0] = np.linalg.norm(p0 - c0, axis=1)
         arr["state_violation"][0] = [robot_models[i].state_violation(x0[i]) for i in range(M)]
 
-    executor, own_executor = _executor(fleet_opts.get("parallel"))
+    executor = None
+    if workers > 1:
+        from concurrent.futures import ThreadPoolExecutor
+
+        executor = ThreadPoolExecutor(max_workers=workers)
+
+    def act_group(group, r):
+        return [agents[i].act(r[i]) for i in group]
     t_start = time.perf_counter()
 
     def result_view(k_done):
@@ -756,7 +775,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             if executor is None:
                 outcomes = [ag.act(r[i]) for i, ag in enumerate(agents)]
             else:
-                outcomes = list(executor.map(lambda ag: ag.act(r[ag.index]), agents))
+                outcomes = [o for part in executor.map(act_group, groups, [r] * workers)
+                            for o in part]
             for i, (sol, u0, x_next) in enumerate(outcomes):
                 arr["inputs"][k, i] = u0
                 arr["states"][k + 1, i] = x_next
@@ -767,6 +787,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
                 arr["fallback"][k, i] = bool(getattr(sol, "fallback", False))
                 if record_predictions:
                     arr["predictions"][k, i] = np.asarray(sol.x_pred, float).reshape(n_pred, nx)
+                    arr["planned_inputs"][k, i] = np.asarray(sol.u_pred, float).reshape(N, nu)
                 arr["artificial_references"][k, i] = np.asarray(sol.r_bar, float).reshape(2)
                 arr["state_violation"][k + 1, i] = robot_models[i].state_violation(x_next)
                 arr["input_violation"][k, i] = robot_models[i].input_violation(u0)
@@ -791,7 +812,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     finally:
         if bar is not None:
             bar.close()
-        if own_executor:
+        if executor is not None:
             executor.shutdown()
     if checkpoint is not None and start == K and resumed is not None:
         pass  # nothing ran; the checkpoint already holds the whole run
@@ -811,18 +832,12 @@ def _options_key(opts):
     return json.dumps(_jsonable(opts), sort_keys=True)
 
 
-def _executor(parallel):
-    if parallel is None or parallel is False:
-        return None, False
-    from concurrent.futures import Executor, ThreadPoolExecutor
-
-    if isinstance(parallel, Executor):
-        return parallel, False
+def _check_workers(parallel, M):
+    if parallel is None:
+        return 1
     if isinstance(parallel, bool) or not isinstance(parallel, (int, np.integer)) or parallel < 1:
-        raise ValueError(f"parallel must be None, a number of threads >= 1 or an Executor, got {parallel!r}")
-    if parallel == 1:
-        return None, False
-    return ThreadPoolExecutor(max_workers=int(parallel)), True
+        raise ValueError(f"parallel must be None or a number of threads >= 1, got {parallel!r}")
+    return int(min(parallel, M))
 
 
 # ----------------------------------------------------------------------------

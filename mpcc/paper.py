@@ -83,8 +83,27 @@ def paper_setup(horizon=20):
     )
 
 
-PAPER_MPC_OPTIONS = {}
-"""TrackingMPC options of the reproduction (empty: TrackingMPC's defaults)."""
+PAPER_MPC_OPTIONS = {"norm_epsilon": 1e-3, "solver_options": {"ipopt.bound_relax_factor": 0.0}}
+"""TrackingMPC options of the reproduction.
+
+TrackingMPC's default weights are kept (Q = 10 on the position, 0.01 on heading
+and steering; R = 0.1 I; target weight 100 with the norm target cost, the
+exact-penalty offset cost of Ferramosca et al. so that the artificial reference
+reaches the centroid exactly).  Only the smoothing of the norm is widened from
+1e-5 to 1e-3: with L = 0.005 the bicycle's turn rate tan(gamma) v / L is very
+nonlinear, and the near-kink of a 1e-5-smoothed norm made IPOPT stall at its
+iteration limit in 16 of 400 solves; with 1e-3 every solve converges and the
+run ends closer to the centroidal configuration.  A quadratic target cost of
+weight 100 is no substitute: its offset keeps the robots short of their
+centroids, the gate stalls and H stays at 0.0446 instead of 1/24.
+"""
+
+"""
+IPOPT (the reference backend, and the rescue of a failed fatrop solve) relaxes every simple bound by ``bound_relax_factor`` (1e-8 relative by
+default); the heading bound |theta| <= pi then lets an applied state reach
+-pi - 3e-8, which the next solve rejects as an infeasible initial state.  With
+0 the bounds are exact.
+"""
 
 
 def available_backends():

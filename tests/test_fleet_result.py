@@ -28,6 +28,7 @@ def make_result(K=3, M=2, nx=4, nu=2, N=5, seed=0):
         solver_iterations=np.full((K, M), 7, dtype=np.int64),
         fallback=np.zeros((K, M), bool),
         predictions=rng.uniform(0, 1, (K, M, N + 1, nx)),
+        planned_inputs=rng.uniform(-1, 1, (K, M, N, nu)),
         artificial_references=rng.uniform(0, 1, (K, M, 2)),
         state_violation=np.zeros((K + 1, M)),
         input_violation=np.full((K, M), 2e-9),
