@@ -1,0 +1,272 @@
+"""Proposition 1 (Cortés et al., 2004) checked numerically along the iterates of a map T.
+
+A continuous map ``T : Q^M -> Q^M`` makes ``p, T(p), T²(p), ...`` converge to a
+centroidal Voronoi configuration if
+
+(1) ``||T_i(p) - c_i(p)|| <= ||p_i - c_i(p)||`` for every robot i, and
+(2) if p is not centroidal, ``||T_j(p) - c_j(p)|| < ||p_j - c_j(p)||`` for some j.
+
+:func:`check_proposition1` iterates a map and checks both conditions at every
+iterate. The example maps below are the generalised Lloyd steps discussed in the
+paper's Section 2 and used by Algorithm 1 (which moves robots toward their
+centroids under dynamics).
+
+Tolerances (``D`` the region diameter): p is *centroidal* when every
+``||p_i - c_i|| <= tol D`` (``tol = 1e-9`` by default). The inequalities allow
+rounding error only, ``ε = 1e-12 D``: condition (1) fails when
+``||T_i - c_i|| > ||p_i - c_i|| + ε``, and condition (2) (checked only at
+non-centroidal iterates) fails when no robot has ``||T_j - c_j|| < ||p_j - c_j|| - ε``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .coverage import _centroids_from, _moments
+from .geometry import _as_points, _check_positions, _check_region, _diagram
+
+__all__ = ["Proposition1Report", "check_proposition1", "lloyd_map", "damped_lloyd_map",
+           "speed_limited_map", "one_at_a_time_map"]
+
+
+# Slack for the inequalities (1) and (2): rounding error only, relative to D.
+_ROUNDING = 1e-12
+
+
+@dataclass
+class Proposition1Report:
+    """What :func:`check_proposition1` found along the iterates of T."""
+
+    holds: bool
+    """Conditions (1) and (2) held at every checked iterate and T stayed in Q."""
+    violations: list
+    """``(iteration, robot, condition)`` tuples; condition 1 or 2. Condition 2 is
+    about the whole fleet, so its ``robot`` is -1."""
+    dist_T: np.ndarray
+    """(K, M) ``||T_i(p(k)) - c_i(p(k))||``."""
+    dist_p: np.ndarray
+    """(K, M) ``||p_i(k) - c_i(p(k))||``."""
+    positions: np.ndarray
+    """(K+1, M, 2) the iterates p(0), ..., p(K)."""
+    costs: np.ndarray
+    """(K+1,) H(p(k), V(p(k)))."""
+    converged: bool
+    """The last iterate is centroidal (every ``||p_i - c_i|| <= tol D``)."""
+    maps_into_region: bool = True
+    """False if T moved a robot out of Q (the iteration stops there)."""
+    message: str = ""
+    """Why the iteration stopped early, if it did."""
+    tol: float = field(default=1e-9)
+    """The relative tolerance used."""
+
+    @property
+    def iterations(self):
+        """int: K, the number of checked iterates."""
+        return len(self.dist_T)
+
+
+def _positive(value, name, upper=None):
+    v = float(value)
+    if not np.isfinite(v) or v <= 0 or (upper is not None and v > upper):
+        rng = f"in (0, {upper}]" if upper is not None else "positive and finite"
+        raise ValueError(f"{name} must be {rng}, got {value!r}")
+    return v
+
+
+def check_proposition1(T, positions, region, density=None, iterations=50, tol=1e-9):
+    """Iterate a map and check conditions (1) and (2) of Proposition 1 at each iterate.
+
+    Parameters
+    ----------
+    T : callable
+        ``T(p) -> (M, 2)`` for positions ``p`` of shape (M, 2).
+    positions : (M, 2) array_like
+        The start p(0) in ``region``.
+    region : ConvexPolygon
+    density : None or callable, optional
+        Φ for the centroids (None is Φ = 1).
+    iterations : int
+        The largest number of applications of T, >= 1. The iteration stops
+        early at a centroidal iterate (checked, then stop) or when T leaves Q.
+    tol : float
+        Relative tolerance (see the module docstring), >= 0.
+
+    Returns
+    -------
+    Proposition1Report
+
+    Examples
+    --------
+    >>> from mpcc import ConvexPolygon
+    >>> Q = ConvexPolygon.box(0, 0, 1, 1)
+    >>> p0 = [[0.05, 0.15], [0.1, 0.15], [0.25, 0.35], [0.3, 0.1]]
+    >>> check_proposition1(lloyd_map(Q), p0, Q, iterations=80).holds
+    True
+    """
+    if not callable(T):
+        raise ValueError(f"T must be a callable map from (M, 2) positions to (M, 2), got {type(T).__name__}")
+    if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 1:
+        raise ValueError(f"iterations must be a positive integer, got {iterations!r}")
+    tol = float(tol)
+    if not (np.isfinite(tol) and tol >= 0):
+        raise ValueError(f"tol must be finite and >= 0, got {tol}")
+    p = _check_positions(positions, region)
+    m = len(p)
+    slack = tol * region.diameter
+    eps = _ROUNDING * region.diameter
+    A, b = region.halfspaces()
+    path, costs, d_T, d_p, violations = [p], [], [], [], []
+    maps_in, converged, message = True, False, ""
+    for k in range(int(iterations)):
+        dg = _diagram(path[-1], region, check=False)
+        mom = _moments(dg, density)
+        costs.append(float(mom.second.sum()))
+        c = _centroids_from(path[-1], mom)
+        q = _as_points(T(path[-1].copy()), f"T(p) at iteration {k}", "robot")
+        if q.shape != (m, 2):
+            raise ValueError(f"T(p) at iteration {k} has shape {q.shape}, expected ({m}, 2)")
+        dt = np.linalg.norm(q - c, axis=1)
+        dp = np.linalg.norm(path[-1] - c, axis=1)
+        d_T.append(dt)
+        d_p.append(dp)
+        violations += [(k, int(i), 1) for i in np.flatnonzero(dt > dp + eps)]
+        centroidal = bool(np.all(dp <= slack))
+        if not centroidal and not np.any(dt < dp - eps):
+            violations.append((k, -1, 2))
+        out = np.flatnonzero((q @ A.T - b).max(axis=1) > slack)
+        if out.size:
+            maps_in = False
+            message = f"T moved robot {int(out[0])} out of the region at iteration {k}"
+            break
+        path.append(q)
+        if centroidal:
+            converged = True
+            message = f"p({k}) is centroidal"
+            break
+    else:
+        dg = _diagram(path[-1], region, check=False)
+        mom = _moments(dg, density)
+        c = _centroids_from(path[-1], mom)
+        converged = bool(np.all(np.linalg.norm(path[-1] - c, axis=1) <= slack))
+    if len(costs) < len(path):
+        costs.append(float(_moments(_diagram(path[-1], region, check=False), density).second.sum()))
+    return Proposition1Report(holds=maps_in and not violations, violations=violations,
+                              dist_T=np.array(d_T), dist_p=np.array(d_p), positions=np.array(path),
+                              costs=np.array(costs), converged=converged, maps_into_region=maps_in,
+                              message=message, tol=tol)
+
+
+def _centroid_fn(region, density):
+    _check_region(region)
+
+    def c(p):
+        dg = _diagram(p, region)
+        return _centroids_from(dg.positions, _moments(dg, density))
+    return c
+
+
+def lloyd_map(region, density=None):
+    """Lloyd's map ``T(p) = c(p)``: satisfies (1) and (2) with equality zero.
+
+    Parameters
+    ----------
+    region : ConvexPolygon
+    density : None or callable, optional
+
+    Returns
+    -------
+    callable
+        (M, 2) -> (M, 2).
+    """
+    return _centroid_fn(region, density)
+
+
+def damped_lloyd_map(region, lam, density=None):
+    """The relaxed Lloyd map ``T(p) = p + λ (c(p) - p)``.
+
+    ``||T_i - c_i|| = |1 - λ| ||p_i - c_i||``, so (1) and (2) hold for λ in
+    (0, 2) and (1) fails for λ > 2. For λ in (0, 1] T(p) is a convex
+    combination of points of Q and stays in Q; for λ > 1 it may leave Q.
+
+    Parameters
+    ----------
+    region : ConvexPolygon
+    lam : float
+        λ > 0, finite.
+    density : None or callable, optional
+
+    Returns
+    -------
+    callable
+    """
+    lam = _positive(lam, "lam")
+    c = _centroid_fn(region, density)
+
+    def T(p):
+        p = np.asarray(p, dtype=float)
+        return p + lam * (c(p) - p)
+    return T
+
+
+def speed_limited_map(region, max_step, density=None):
+    """Each robot moves toward its centroid by at most ``max_step`` per step.
+
+    ``T_i(p) = p_i + min(1, d / ||c_i - p_i||) (c_i - p_i)``: satisfies (1) and
+    (2) (every robot not at its centroid gets strictly closer).
+
+    Parameters
+    ----------
+    region : ConvexPolygon
+    max_step : float
+        d > 0, finite, in the units of the region.
+    density : None or callable, optional
+
+    Returns
+    -------
+    callable
+    """
+    d = _positive(max_step, "max_step")
+    c = _centroid_fn(region, density)
+
+    def T(p):
+        p = np.asarray(p, dtype=float)
+        step = c(p) - p
+        n = np.linalg.norm(step, axis=1)
+        scale = np.minimum(1.0, d / np.where(n > 0, n, 1.0))
+        return p + scale[:, None] * step
+    return T
+
+
+def one_at_a_time_map(region, density=None, start=0):
+    """Move one robot to its centroid per call, cycling through the robots.
+
+    The k-th call (counting from 0) moves robot ``(start + k) mod M``. The map
+    keeps a counter, so it is not a function of p alone; (1) always holds,
+    (2) fails at an iterate where the robot whose turn it is already sits at
+    its centroid while others do not.
+
+    Parameters
+    ----------
+    region : ConvexPolygon
+    density : None or callable, optional
+    start : int
+        The first robot to move, >= 0.
+
+    Returns
+    -------
+    callable
+    """
+    if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or start < 0:
+        raise ValueError(f"start must be a non-negative integer, got {start!r}")
+    c = _centroid_fn(region, density)
+    state = {"k": int(start)}
+
+    def T(p):
+        p = np.array(p, dtype=float)
+        i = state["k"] % len(p)
+        p[i] = c(p)[i]
+        state["k"] += 1
+        return p
+    return T
