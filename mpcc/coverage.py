@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .density import UniformDensity, evaluate_density, triangle_quadrature
-from .geometry import ConvexPolygon, _check_positions, _diagram
+from .geometry import _check_positions, _diagram
 
 __all__ = ["CellMoments", "Partition", "LloydResult", "cell_moments", "cell_masses", "centroids",
            "coverage_cost", "partition", "lloyd"]
@@ -226,7 +226,7 @@ def partition(positions, region, density=None):
     """
     dg = _diagram(positions, region)
     mom = _moments(dg, density)
-    cells = [ConvexPolygon._trusted(dg.to_physical(v)) for v in dg.all_cell_vertices()]
+    cells = dg.cells()
     return Partition(positions=dg.positions, cells=cells, masses=mom.mass,
                      centroids=_centroids_from(dg.positions, mom), cell_costs=mom.second, cost=float(mom.second.sum()))
 

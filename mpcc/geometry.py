@@ -130,23 +130,9 @@ class ConvexPolygon:
 
     @classmethod
     def _trusted(cls, vertices):
-        """Build from counter-clockwise convex vertices without validation.
-
-        Used for Voronoi cells, which are convex by construction; repeated
-        vertices (cocircular generators give coincident Voronoi vertices) and
-        straight turns are dropped so the stored polygon is clean.
-        """
+        """Wrap counter-clockwise convex vertices without validation (internal use)."""
         self = object.__new__(cls)
-        v = np.asarray(vertices, dtype=float)
-        scale = float(np.max(np.ptp(v, axis=0))) if len(v) else 0.0
-        if len(v) >= 3:
-            v = v[np.linalg.norm(np.roll(v, -1, axis=0) - v, axis=1) > _SHAPE_TOL * scale]
-        if len(v) >= 3:
-            nxt = np.roll(v, -1, axis=0)
-            prv = np.roll(v, 1, axis=0)
-            cross = (v[:, 0] - prv[:, 0]) * (nxt[:, 1] - v[:, 1]) - (v[:, 1] - prv[:, 1]) * (nxt[:, 0] - v[:, 0])
-            v = v[cross > _SHAPE_TOL * scale ** 2]
-        self._set(v)
+        self._set(vertices)
         return self
 
     def _set(self, v):
@@ -154,15 +140,20 @@ class ConvexPolygon:
         v.flags.writeable = False
         self._vertices = v
         self._halfspaces = None
+        self._area = self._centroid = self._diameter = None
+
+    def _measure(self):
+        # area and centroid by a fan from vertex 0; computed on first use so that
+        # building thousands of Voronoi cells stays cheap
+        v = self._vertices
         if len(v) < 3:
-            self._area, self._centroid, self._diameter = 0.0, (v.mean(axis=0) if len(v) else np.zeros(2)), 0.0
+            self._area, self._centroid = 0.0, (v.mean(axis=0) if len(v) else np.zeros(2))
             return
         o = v[0]
         a, b = v[1:-1] - o, v[2:] - o
         cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
         self._area = float(cross.sum() / 2)
         self._centroid = o + (cross[:, None] * (a + b)).sum(axis=0) / (3 * cross.sum())
-        self._diameter = float(np.max(np.linalg.norm(v[:, None] - v[None], axis=2)))
 
     @classmethod
     def box(cls, xmin, ymin, xmax, ymax):
@@ -188,16 +179,23 @@ class ConvexPolygon:
     @property
     def area(self):
         """float: the area."""
+        if self._area is None:
+            self._measure()
         return self._area
 
     @property
     def centroid(self):
         """(2,) ndarray: the centre of mass of the uniform polygon."""
+        if self._centroid is None:
+            self._measure()
         return self._centroid.copy()
 
     @property
     def diameter(self):
         """float: the largest distance between two vertices."""
+        if self._diameter is None:
+            v = self._vertices
+            self._diameter = float(np.max(np.linalg.norm(v[:, None] - v[None], axis=2))) if len(v) else 0.0
         return self._diameter
 
     @property
@@ -243,7 +241,7 @@ class ConvexPolygon:
         single = p.shape == (2,)
         pts = _as_points(p.reshape(1, 2) if single else p, "points")
         A, b = self.halfspaces()
-        inside = np.all(pts @ A.T - b <= tol * self._diameter, axis=1)
+        inside = np.all(pts @ A.T - b <= tol * self.diameter, axis=1)
         return bool(inside[0]) if single else inside
 
     def __repr__(self):
@@ -358,6 +356,33 @@ class _Diagram:
     def to_physical(self, q):
         return self.origin + self.scale * q
 
+    def cells(self):
+        """List of M ConvexPolygon in the physical frame.
+
+        Cleaned in one vectorised pass over all cells: repeated vertices
+        (cocircular generators give coincident Voronoi vertices) and straight
+        turns are dropped.
+        """
+        verts = self.all_cell_vertices()
+        counts = np.array([len(v) for v in verts])
+        v = np.concatenate(verts)
+        cell = np.repeat(np.arange(len(verts)), counts)
+        for step in ("repeats", "straight"):
+            start = np.searchsorted(cell, np.arange(len(verts)))[cell]
+            n = np.bincount(cell, minlength=len(verts))[cell]
+            local = np.arange(len(v)) - start
+            nxt = v[start + (local + 1) % n]
+            if step == "repeats":
+                keep = np.linalg.norm(nxt - v, axis=1) > _SHAPE_TOL
+            else:
+                prv = v[start + (local - 1) % n]
+                keep = ((v[:, 0] - prv[:, 0]) * (nxt[:, 1] - v[:, 1])
+                        - (v[:, 1] - prv[:, 1]) * (nxt[:, 0] - v[:, 0])) > _SHAPE_TOL ** 2
+            v, cell = v[keep], cell[keep]
+        counts = np.bincount(cell, minlength=len(verts))
+        parts = np.split(self.to_physical(v), np.cumsum(counts)[:-1])
+        return [ConvexPolygon._trusted(part) for part in parts]
+
 
 def _clip(poly, nx, ny, c):
     """Sutherland–Hodgman: keep the part of a convex polygon with ``n·q <= c``.
@@ -433,7 +458,7 @@ def _fan(points, polygons):
 def _diagram(positions, region, check=True):
     """Compute the bounded Voronoi diagram (see the module docstring)."""
     p = _check_positions(positions, region) if check else np.array(positions, dtype=float)
-    origin, scale = region._centroid, region.diameter
+    origin, scale = region.centroid, region.diameter
     pts = (p - origin) / scale
     rv = (region.vertices - origin) / scale
     region_poly = [tuple(v) for v in rv.tolist()]
@@ -544,5 +569,4 @@ def voronoi_cells(positions, region):
     >>> [c.area for c in voronoi_cells([[0.25, 0.5], [0.75, 0.5]], Q)]
     [0.5, 0.5]
     """
-    dg = _diagram(positions, region)
-    return [ConvexPolygon._trusted(dg.to_physical(v)) for v in dg.all_cell_vertices()]
+    return _diagram(positions, region).cells()
