@@ -46,6 +46,9 @@ _EXPORTS = {
     "TerminalIngredients": "terminal",
     "NotStabilizableError": "terminal",
     "verify_terminal_set": "terminal",
+    "TerminalCertificate": "terminal",
+    "closed_loop_trajectories": "terminal",
+    "plot_terminal_set": "terminal",
     # tracking MPC (4)
     "TrackingMPC": "mpc",
     "MPCSolution": "mpc",
