@@ -697,7 +697,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         "updated": np.zeros(K, dtype=bool),
         "solve_times": np.zeros((K, M)),
         "success": np.zeros((K, M), dtype=bool),
-        "statuses": np.full((K, M), "", dtype="<U64"),
+        "statuses": np.full((K, M), "", dtype="<U160"),
         "solver_iterations": np.zeros((K, M), dtype=np.int64),
         "fallback": np.zeros((K, M), dtype=bool),
         "predictions": np.zeros((K, M, n_pred, nx)),
@@ -781,7 +781,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
                 arr["inputs"][k, i] = u0
                 arr["states"][k + 1, i] = x_next
                 arr["success"][k, i] = bool(sol.success)
-                arr["statuses"][k, i] = str(sol.status)[:64]
+                arr["statuses"][k, i] = str(sol.status)[:160]
                 arr["solve_times"][k, i] = float(sol.solve_time)
                 arr["solver_iterations"][k, i] = int(getattr(sol, "iterations", 0) or 0)
                 arr["fallback"][k, i] = bool(getattr(sol, "fallback", False))

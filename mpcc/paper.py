@@ -7,6 +7,7 @@ Algorithm 1 on it through :func:`mpcc.simulate_mpcc`.
 
 from __future__ import annotations
 
+import copy
 import math
 from dataclasses import dataclass, field
 
@@ -107,19 +108,23 @@ default); the heading bound |theta| <= pi then lets an applied state reach
 
 
 def available_backends():
-    """MPC backends that build and solve the paper's problem on this machine, fastest first."""
-    from . import mpc
+    """MPC backends that can be built on this machine, fastest first."""
+    import casadi
 
-    if hasattr(mpc, "available_backends"):
-        return list(mpc.available_backends())
-    return ["ipopt"]
+    from .mpc import BACKENDS
+
+    order = [b for b in ("fatrop", "ipopt") if b in BACKENDS] + \
+        [b for b in BACKENDS if b not in ("fatrop", "ipopt")]
+    return [b for b in order if casadi.has_nlpsol(b)]
 
 
 def default_backend():
     """The backend :func:`reproduce_paper` uses when ``backend=None``.
 
-    fatrop (structure-exploiting interior point) when the MPC module provides
-    it and it is available; else IPOPT, the reference.
+    fatrop (structure-exploiting interior point, about 3x faster here) when
+    this CasADi build has it, else IPOPT, the reference.  That both reach the
+    same end of the reproduction (cost at k = 100 within 1e-4, the same grid)
+    is checked by ``tests/test_paper.py``.
     """
     backends = available_backends()
     return "fatrop" if "fatrop" in backends else "ipopt"
@@ -155,7 +160,7 @@ def reproduce_paper(iterations=PAPER_ITERATIONS, backend=None, max_solver_iterat
     setup = paper_setup(horizon=horizon)
     if backend is None:
         backend = default_backend()
-    options = dict(setup.mpc_options)
+    options = copy.deepcopy(setup.mpc_options)
     if max_solver_iterations is not None:
         options["max_solver_iterations"] = max_solver_iterations
     result = simulate_mpcc(
