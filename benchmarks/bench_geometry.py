@@ -1,0 +1,162 @@
+"""Benchmark of the exact centroids (issue 5, target 3).
+
+``centroids`` with Φ = 1 for M = 1,000 and 10,000 random robots in the unit
+square, timed side by side with ``scipy.spatial.Delaunay`` on the same points
+(interleaved, same run); Gaussian-mixture centroids for M = 1,000 against the
+uniform ones; the exactness of the fast path against plain half-plane clipping
+(every cell clipped by the other robots, nearest first, no triangulation); and
+the accuracy of the triangle quadrature against erf closed forms.
+
+``python benchmarks/bench_geometry.py [--repeats N]`` prints the figures as JSON.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import time
+
+import numpy as np
+import scipy
+from scipy.spatial import Delaunay
+from scipy.special import erf, erfc
+
+import mpcc
+from mpcc.coverage import _centroids_from, _moments
+from mpcc.geometry import _diagram_by_clipping
+
+UNIT = mpcc.ConvexPolygon.box(0.0, 0.0, 1.0, 1.0)
+MIXTURE = mpcc.GaussianMixture([[0.3, 0.3], [0.7, 0.75], [0.8, 0.2]],
+                               [0.02 * np.eye(2), [[0.03, 0.01], [0.01, 0.02]], 0.015 * np.eye(2)],
+                               [0.5, 0.3, 0.2])
+
+
+def _stats(samples):
+    s = np.asarray(samples)
+    return {"median_s": float(np.median(s)), "p95_s": float(np.percentile(s, 95)), "n": len(s)}
+
+
+def _time(fn, repeats):
+    out = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        out.append(time.perf_counter() - t0)
+    return out
+
+
+def _reference_centroids(points, region):
+    """Centroids by half-plane clipping only (no Delaunay): the exactness baseline."""
+    origin, scale = region.centroid, region.diameter
+    poly = [tuple(v) for v in ((region.vertices - origin) / scale).tolist()]
+    dg = _diagram_by_clipping(points, (points - origin) / scale, origin, scale, poly)
+    return _centroids_from(points, _moments(dg, None))
+
+
+def _uniform_vs_delaunay(m, repeats, rng):
+    p = rng.random((m, 2))
+    t_del, t_cen = [], []
+    for _ in range(repeats):
+        t_del += _time(lambda: Delaunay(p), 1)
+        t_cen += _time(lambda: mpcc.centroids(p, UNIT), 1)
+    fast = mpcc.centroids(p, UNIT)
+    ref = _reference_centroids(p, UNIT)
+    d, c = _stats(t_del), _stats(t_cen)
+    return {"M": m, "delaunay": d, "centroids": c,
+            "ratio_median": c["median_s"] / d["median_s"], "target_ratio": 4.0,
+            "max_abs_error_vs_clipping": float(np.abs(fast - ref).max())}
+
+
+def _mixture_vs_uniform(m, repeats, rng):
+    p = rng.random((m, 2))
+    t_u, t_g = [], []
+    for _ in range(repeats):
+        t_u += _time(lambda: mpcc.centroids(p, UNIT), 1)
+        t_g += _time(lambda: mpcc.centroids(p, UNIT, MIXTURE), 1)
+    u, g = _stats(t_u), _stats(t_g)
+    return {"M": m, "uniform": u, "gaussian_mixture": g, "ratio_median": g["median_s"] / u["median_s"],
+            "target_ratio": 20.0}
+
+
+def _gauss_1d(a, b, mu, s, p):
+    """∫_a^b N(x; mu, s²) (x - p)^k dx, k = 0, 1, 2, in closed form."""
+    za, zb = (a - mu) / s, (b - mu) / s
+    pdf = lambda z: np.exp(-z * z / 2) / np.sqrt(2 * np.pi)  # noqa: E731
+    if za >= 0:
+        m0 = 0.5 * (erfc(za / np.sqrt(2)) - erfc(zb / np.sqrt(2)))
+    elif zb <= 0:
+        m0 = 0.5 * (erfc(-zb / np.sqrt(2)) - erfc(-za / np.sqrt(2)))
+    else:
+        m0 = 0.5 * (erf(zb / np.sqrt(2)) - erf(za / np.sqrt(2)))
+    m1 = s * (pdf(za) - pdf(zb))
+    m2 = s * s * (m0 + za * pdf(za) - zb * pdf(zb))
+    d = mu - p
+    return m0, m1 + d * m0, m2 + 2 * d * m1 + d * d * m0
+
+
+def _quadrature_accuracy():
+    """Worst relative error of masses and second moments, and of first moments relative to
+    mass x cell diameter, for Gaussians with sigma = 0.1 D .. 0.7 D over box-shaped cells."""
+    sig = 0.1 * UNIT.diameter
+    cases = [(sig, sig, 0.3, 0.6), (sig, 3 * sig, 0.9, 0.1), (sig, sig, 0.5, 0.5), (5 * sig, 5 * sig, 0.2, 0.7),
+             (1.1 * sig, 1.4 * sig, -0.2, 0.5)]   # the last with its mean outside the region
+    layouts = [[[0.3, 0.4]], [[0.25, 0.25], [0.75, 0.25], [0.25, 0.75], [0.75, 0.75]],
+               [[0.125, 0.5], [0.375, 0.5], [0.625, 0.5], [0.875, 0.5]]]
+    worst = 0.0
+    for sx, sy, mx, my in cases:
+        gm = mpcc.GaussianMixture([[mx, my]], [[[sx * sx, 0], [0, sy * sy]]])
+        for p in layouts:
+            mom = mpcc.cell_moments(p, UNIT, gm)
+            for i, cell in enumerate(mpcc.voronoi_cells(p, UNIT)):
+                x0, y0, x1, y1 = cell.bounds
+                ax, ay = _gauss_1d(x0, x1, mx, sx, p[i][0]), _gauss_1d(y0, y1, my, sy, p[i][1])
+                mass = ax[0] * ay[0]
+                first = np.array([ax[1] * ay[0], ax[0] * ay[1]])
+                second = ax[2] * ay[0] + ax[0] * ay[2]
+                worst = max(worst, abs(mom.mass[i] - mass) / mass, abs(mom.second[i] - second) / second,
+                            float(np.abs(mom.first[i] - first).max()) / (mass * cell.diameter))
+    return {"max_relative_error": worst, "target": 1e-8, "sigma_min_over_diameter": 0.1}
+
+
+def run(repeats=15, seed=0):
+    """Run every geometry figure of issue 5 target 3.
+
+    Parameters
+    ----------
+    repeats : int
+        Timed repetitions per measurement (medians and p95 over these).
+    seed : int
+        Seed of the random robot positions.
+
+    Returns
+    -------
+    dict
+    """
+    rng = np.random.default_rng(seed)
+    mpcc.centroids(rng.random((1000, 2)), UNIT)   # warm imports and caches
+    mpcc.centroids(rng.random((1000, 2)), UNIT, MIXTURE)
+    out = {
+        "uniform_1000": _uniform_vs_delaunay(1000, repeats, rng),
+        "uniform_10000": _uniform_vs_delaunay(10000, max(3, repeats // 3), rng),
+        "mixture_1000": _mixture_vs_uniform(1000, repeats, rng),
+        "quadrature": _quadrature_accuracy(),
+        "machine": {"cpu_count": os.cpu_count(), "python": platform.python_version(),
+                    "numpy": np.__version__, "scipy": scipy.__version__,
+                    "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS")},
+        "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+    }
+    paper = [[0.05, 0.15], [0.1, 0.15], [0.25, 0.35], [0.3, 0.1]]
+    res = mpcc.lloyd(paper, UNIT, iterations=500, tol=1e-12)
+    out["lloyd_paper_start"] = {"initial_cost": float(res.costs[0]), "final_cost": float(res.costs[-1]),
+                                "optimal_cost": 1 / 24, "iterations": res.iterations,
+                                "converged": bool(res.converged)}
+    return out
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=15)
+    args = ap.parse_args()
+    print(json.dumps(run(repeats=args.repeats), indent=2))
