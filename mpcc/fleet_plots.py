@@ -74,14 +74,13 @@ def plot_snapshot(result, k, ax=None, density=None, references=False, prediction
         r = result.references[k]
         ax.plot(r[:, 0], r[:, 1], "x", color=REFERENCE_COLOR, ms=8, mew=2,
                 label="reference $r_i$")
-    ax.plot(p[:, 0], p[:, 1], "o", color=ROBOT_COLOR, ms=6, label="robot $p_i$", zorder=5)
     xmin, ymin = result.region.min(axis=0)
     xmax, ymax = result.region.max(axis=0)
     pad = 0.02 * max(xmax - xmin, ymax - ymin)
     ax.set_xlim(xmin - pad, xmax + pad)
     ax.set_ylim(ymin - pad, ymax + pad)
     ax.set_aspect("equal")
-    ax.set_title(f"k = {k}" if title is None else title)
+    ax.set_title(f"k = {k},  H = {result.costs[k]:.5f}" if title is None else title)
     return ax
 
 
@@ -138,6 +137,34 @@ def plot_cost_history(result, ax=None, optimal_cost=None):
     return ax
 
 
+def plot_cost_gap(result, ax=None, optimal_cost=None):
+    """The gap H(p(k)) - H* on a log scale, with the reference updates marked.
+
+    Uses :func:`mpcc.plotting.plot_cost`; needs the optimum (from the result's
+    metadata or ``optimal_cost``), else plots H itself on a log scale.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    from .plotting import plot_cost
+
+    ax = _new_axes(ax, figsize=(6, 3.5))
+    opt = optimal_cost if optimal_cost is not None else result.metadata.get("optimal_cost")
+    plot_cost(result.costs, optimum=opt, ax=ax, log=True, color=ROBOT_COLOR,
+              label="$H$")
+    upd = np.flatnonzero(result.updated) + 1
+    gap = result.costs - (opt or 0.0)
+    keep = upd[gap[upd] > 0]
+    if keep.size:
+        ax.plot(keep, gap[keep], "|", color=REFERENCE_COLOR, ms=9, mew=1.2, label="reference update")
+    ax.set_xlabel("iteration $k$")
+    ax.set_title("gap to the optimum (log scale)" if opt is not None else "coverage cost (log scale)")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return ax
+
+
 def plot_trajectories(result, ax=None, density=None):
     """Figure 3: trajectories (dotted), final Voronoi cells and centroids.
 
@@ -165,8 +192,9 @@ def paper_figures(result, density=None):
     fig1, axes = plt.subplots(2, 2, figsize=(8, 8))
     plot_snapshots(result, (1, 10, 20, 100), axes=axes, density=density)
     fig1.tight_layout()
-    fig2, ax2 = plt.subplots(figsize=(6.5, 3.8))
+    fig2, (ax2, ax2b) = plt.subplots(1, 2, figsize=(11, 3.8))
     plot_cost_history(result, ax=ax2)
+    plot_cost_gap(result, ax=ax2b)
     fig2.tight_layout()
     fig3, ax3 = plt.subplots(figsize=(5.5, 5.5))
     plot_trajectories(result, ax=ax3, density=density)
