@@ -49,6 +49,8 @@ _EXPORTS = {
     "TerminalCertificate": "terminal",
     "closed_loop_trajectories": "terminal",
     "plot_terminal_set": "terminal",
+    "linearise": "terminal",
+    "remainder_bounds": "terminal",
     # tracking MPC (4)
     "TrackingMPC": "mpc",
     "MPCSolution": "mpc",

@@ -72,6 +72,8 @@ __all__ = [
     "terminal_ingredients",
     "verify_terminal_set",
     "closed_loop_trajectories",
+    "linearise",
+    "remainder_bounds",
     "plot_terminal_set",
 ]
 
@@ -364,6 +366,51 @@ def _symbolic_model(f, nx, nu):
 
 
 # --------------------------------------------------------------------------- steps 1-3
+
+def _linearise(F, xs, us, F_sym, x_eq, u_eq, equilibrium_tol):
+    """(A, B) at an equilibrium, with the equilibrium and finiteness checks."""
+    x_next = np.asarray(F(x_eq, u_eq), dtype=float).ravel()
+    resid = x_next - x_eq
+    if not np.all(np.isfinite(x_next)):
+        raise ValueError(f"f(x_eq, u_eq) is not finite: {x_next}")
+    if np.max(np.abs(resid)) > equilibrium_tol * (1.0 + np.max(np.abs(x_eq))):
+        i = int(np.argmax(np.abs(resid)))
+        raise ValueError(f"(x_eq, u_eq) is not an equilibrium: f(x_eq, u_eq) - x_eq = {resid.tolist()} "
+                         f"(largest in state {i}: {resid[i]:.3e})")
+    jac = ca.Function("linearisation", [xs, us], [ca.jacobian(F_sym, xs), ca.jacobian(F_sym, us)])
+    A, B = (np.asarray(M, dtype=float) for M in jac(x_eq, u_eq))
+    for name, M in (("A = df/dx", A), ("B = df/du", B)):
+        if not np.all(np.isfinite(M)):
+            i, j = np.argwhere(~np.isfinite(M))[0]
+            raise ValueError(f"the Jacobian {name} at the equilibrium is not finite (entry [{i},{j}] = {M[i, j]}); "
+                             "CasADi's derivative of a non-smooth operation (e.g. sqrt(v'v) at v = 0) is NaN there: "
+                             "write f with smooth operations at (x_eq, u_eq)")
+    return A, B
+
+
+def linearise(f, x_eq, u_eq, equilibrium_tol=1e-8):
+    """Jacobians ``A = df/dx``, ``B = df/du`` at an equilibrium (Section 5.1), by CasADi.
+
+    Parameters
+    ----------
+    f : callable or mpcc.Model
+        ``f(x, u)`` written with CasADi operations.
+    x_eq : (nx,) array_like
+    u_eq : (nu,) array_like
+    equilibrium_tol : float
+        Allowed ``||f(x_eq, u_eq) - x_eq||_inf / (1 + ||x_eq||_inf)``.
+
+    Returns
+    -------
+    A : (nx, nx) ndarray
+    B : (nx, nu) ndarray
+    """
+    f = _unpack_model(f, None, None, None)[0]
+    x_eq = _vector(x_eq, None, "x_eq")
+    u_eq = _vector(u_eq, None, "u_eq")
+    F, xs, us, F_sym = _symbolic_model(f, len(x_eq), len(u_eq))
+    return _linearise(F, xs, us, F_sym, x_eq, u_eq, equilibrium_tol)
+
 
 def _pbh(A, B, state_names):
     """Uncontrollable eigenvalues with |lambda| >= 1 and their left null directions."""
@@ -667,22 +714,7 @@ def terminal_ingredients(f, x_eq, u_eq, Q, R, u_bounds=None, x_bounds=None, c=No
     _strict_interior(*x_poly, x_eq, "x_bounds", "x_eq")
 
     # step 1: linearisation, PBH, LQR
-    x_next = np.asarray(F(x_eq, u_eq), dtype=float).ravel()
-    resid = x_next - x_eq
-    if not np.all(np.isfinite(x_next)):
-        raise ValueError(f"f(x_eq, u_eq) is not finite: {x_next}")
-    if np.max(np.abs(resid)) > equilibrium_tol * (1.0 + np.max(np.abs(x_eq))):
-        i = int(np.argmax(np.abs(resid)))
-        raise ValueError(f"(x_eq, u_eq) is not an equilibrium: f(x_eq, u_eq) - x_eq = {resid.tolist()} "
-                         f"(largest in state {i}: {resid[i]:.3e})")
-    jac = ca.Function("linearisation", [xs, us], [ca.jacobian(F_sym, xs), ca.jacobian(F_sym, us)])
-    A, B = (np.asarray(M, dtype=float) for M in jac(x_eq, u_eq))
-    for name, M in (("A = df/dx", A), ("B = df/du", B)):
-        if not np.all(np.isfinite(M)):
-            i, j = np.argwhere(~np.isfinite(M))[0]
-            raise ValueError(f"the Jacobian {name} at the equilibrium is not finite (entry [{i},{j}] = {M[i, j]}); "
-                             "CasADi's derivative of a non-smooth operation (e.g. sqrt(v'v) at v = 0) is NaN there: "
-                             "write f with smooth operations at (x_eq, u_eq)")
+    A, B = _linearise(F, xs, us, F_sym, x_eq, u_eq, equilibrium_tol)
     _pbh(A, B, state_names)
     K, _ = _lqr(A, B, Q, R)
     A_K = A + B @ K
@@ -730,6 +762,43 @@ def terminal_ingredients(f, x_eq, u_eq, Q, R, u_bounds=None, x_bounds=None, c=No
     return ti
 
 
+def remainder_bounds(f, ingredients, alphas, samples=3000, seed=0):
+    """Step-4 suprema ``(c1, c2, exact)`` of the module docstring at several levels alpha.
+
+    The same estimator terminal_ingredients bisects on (sampling plus IPOPT), exposed to
+    plot how the nonlinear remainder grows with the size of the terminal set.
+
+    Parameters
+    ----------
+    f : callable or mpcc.Model
+    ingredients : TerminalIngredients
+    alphas : (L,) array_like
+        Positive levels.
+    samples, seed : int
+        Sampler size and seed.
+
+    Returns
+    -------
+    (L, 3) ndarray
+        Columns c1(alpha), c2(alpha) and the exact ratio; the split condition holds where
+        ``2 c1 + c2 <= c``, the decrease (D) where ``exact <= c``.
+    """
+    ti = _check_ingredients(ingredients)
+    f = _unpack_model(f, None, None, None)[0]
+    alphas = np.atleast_1d(np.asarray(alphas, dtype=float))
+    if alphas.ndim != 1 or not np.all(np.isfinite(alphas)) or np.any(alphas <= 0):
+        raise ValueError("alphas must be a 1-D array of finite positive levels")
+    _, xs, us, F_sym = _symbolic_model(f, ti.nx, ti.nu)
+    bound = _RemainderBound(F_sym, xs, us, ti.x_eq, ti.u_eq, ti.K, ti.A_K, ti.P, ti.P - ti.Q_star, samples, seed)
+    return np.array([bound.suprema(a) for a in alphas])
+
+
+def _check_ingredients(ingredients):
+    if not isinstance(ingredients, TerminalIngredients):
+        raise ValueError(f"ingredients must be a TerminalIngredients, got {type(ingredients).__name__}")
+    return ingredients
+
+
 def _sample_ellipsoid(P, alpha, samples, seed):
     """(samples, nx) deviations: half on the surface x'Px = alpha, half uniform inside."""
     nx = P.shape[0]
@@ -770,8 +839,7 @@ def verify_terminal_set(f, ingredients, samples=20000, seed=0, alpha=None, tol=1
     -------
     TerminalCertificate
     """
-    if not isinstance(ingredients, TerminalIngredients):
-        raise ValueError(f"ingredients must be a TerminalIngredients, got {type(ingredients).__name__}")
+    _check_ingredients(ingredients)
     if not isinstance(samples, (int, np.integer)) or samples < 2:
         raise ValueError(f"samples must be an integer >= 2, got {samples!r}")
     alpha = ingredients.alpha if alpha is None else alpha
@@ -826,7 +894,7 @@ def closed_loop_trajectories(f, ingredients, x0, steps):
     -------
     (steps + 1, S, nx) ndarray
     """
-    ti = ingredients
+    ti = _check_ingredients(ingredients)
     x0 = np.atleast_2d(np.asarray(x0, dtype=float))
     if x0.ndim != 2 or x0.shape[1] != ti.nx:
         raise ValueError(f"x0 must have shape (S, {ti.nx}), got {x0.shape}")
@@ -842,24 +910,31 @@ def closed_loop_trajectories(f, ingredients, x0, steps):
     return out
 
 
-def plot_terminal_set(ingredients, dims=(0, 1), alpha=None, trajectories=None, ax=None, labels=None, **kwargs):
-    """Projection of the terminal ellipsoid onto two state coordinates, optionally with trajectories.
+def plot_terminal_set(ingredients, dims=(0, 1), alpha=None, trajectories=None, ax=None, labels=None,
+                      space="state", show_bounds=True, **kwargs):
+    """Projection of the terminal ellipsoid onto two coordinates, optionally with trajectories.
 
-    The projection of ``{x : (x-x_eq)'P(x-x_eq) <= alpha}`` onto coordinates ``dims`` is the
-    ellipse ``y' (E P^-1 E')^-1 y <= alpha`` around ``x_eq[dims]``.
+    In ``space="state"`` the projection of ``{x : (x-x_eq)'P(x-x_eq) <= alpha}`` onto
+    coordinates ``dims`` is the ellipse ``y' (E P^-1 E')^-1 y <= alpha`` around ``x_eq[dims]``;
+    in ``space="input"`` the image of the set under the terminal law ``u_eq + K (x - x_eq)``
+    (``E K P^-1 K' E'`` in place of ``E P^-1 E'``).
 
     Parameters
     ----------
     ingredients : TerminalIngredients
     dims : (2,) tuple of int
-        State coordinates to plot.
+        State (or input) coordinates to plot.
     alpha : float, optional
         Level (default ``ingredients.alpha``).
     trajectories : (T, S, nx) ndarray, optional
-        Closed-loop trajectories (e.g. from :func:`closed_loop_trajectories`).
+        Closed-loop state trajectories (e.g. from :func:`closed_loop_trajectories`); in input
+        space their terminal inputs are drawn.
     ax : matplotlib Axes, optional
     labels : (2,) tuple of str, optional
         Axis labels.
+    space : {"state", "input"}
+    show_bounds : bool
+        Draw the constraint rows whose normal lies in the plotted plane (dashed).
     **kwargs
         Passed to the ellipse's ``ax.plot``.
 
@@ -869,25 +944,46 @@ def plot_terminal_set(ingredients, dims=(0, 1), alpha=None, trajectories=None, a
     """
     import matplotlib.pyplot as plt
 
-    ti = ingredients
+    ti = _check_ingredients(ingredients)
+    if space not in ("state", "input"):
+        raise ValueError(f"space must be 'state' or 'input', got {space!r}")
+    n = ti.nx if space == "state" else ti.nu
     i, j = dims
-    if not (0 <= i < ti.nx and 0 <= j < ti.nx and i != j):
-        raise ValueError(f"dims must be two different state indices in [0, {ti.nx}), got {dims}")
+    if not (0 <= i < n and 0 <= j < n and i != j):
+        raise ValueError(f"dims must be two different {space} indices in [0, {n}), got {dims}")
     alpha = ti.alpha if alpha is None else alpha
+    if not (np.isfinite(alpha) and alpha > 0):
+        raise ValueError(f"alpha must be finite and positive, got {alpha!r}")
     if ax is None:
         _, ax = plt.subplots()
-    S = np.linalg.inv(ti.P)[np.ix_([i, j], [i, j])]  # E P^-1 E'
+    Pinv = np.linalg.inv(ti.P)
+    S, center, (A, b) = ((Pinv, ti.x_eq, ti.x_polytope) if space == "state"
+                         else (ti.K @ Pinv @ ti.K.T, ti.u_eq, ti.u_polytope))
+    S2 = S[np.ix_([i, j], [i, j])]
     t = np.linspace(0, 2 * np.pi, 400)
-    Lc = np.linalg.cholesky(S)
-    pts = np.sqrt(alpha) * (Lc @ np.vstack([np.cos(t), np.sin(t)])) + ti.x_eq[[i, j], None]
+    w, V = np.linalg.eigh(S2)  # eigh, not Cholesky: the image under K may be a degenerate ellipse
+    pts = np.sqrt(alpha) * (V @ (np.sqrt(np.clip(w, 0, None))[:, None] * np.vstack([np.cos(t), np.sin(t)])))
+    pts += center[[i, j], None]
     kwargs.setdefault("color", "k")
-    kwargs.setdefault("label", f"x'Px <= {alpha:.3g} (projection)")
+    kwargs.setdefault("label", f"level {alpha:.3g}")
     ax.plot(pts[0], pts[1], **kwargs)
     if trajectories is not None:
-        tr = np.asarray(trajectories)
+        tr = np.asarray(trajectories, dtype=float)
+        if tr.ndim != 3 or tr.shape[2] != ti.nx:
+            raise ValueError(f"trajectories must have shape (T, S, {ti.nx}), got {tr.shape}")
+        if space == "input":
+            tr = ti.terminal_law(tr)
         ax.plot(tr[:, :, i], tr[:, :, j], lw=0.7, alpha=0.6)
         ax.plot(tr[0, :, i], tr[0, :, j], ".", ms=3, color="tab:red")
-    ax.set_xlabel(labels[0] if labels else f"x[{i}]")
-    ax.set_ylabel(labels[1] if labels else f"x[{j}]")
+    if show_bounds:
+        others = np.delete(np.arange(n), [i, j])
+        for a, bj in zip(A, b):
+            if np.any(a[others] != 0) or not np.any(a[[i, j]]):
+                continue
+            ai, aj = a[i], a[j]
+            p0 = np.array([ai, aj]) * bj / (ai ** 2 + aj ** 2)  # closest point of the line to 0
+            ax.axline(p0, p0 + np.array([-aj, ai]), ls="--", lw=0.8, color="tab:gray")
+    ax.set_xlabel(labels[0] if labels else f"{'x' if space == 'state' else 'u'}[{i}]")
+    ax.set_ylabel(labels[1] if labels else f"{'x' if space == 'state' else 'u'}[{j}]")
     ax.set_aspect("equal", adjustable="datalim")
     return ax
