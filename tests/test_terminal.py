@@ -407,3 +407,136 @@ def test_verify_rejects_bad_arguments(robot):
         verify_terminal_set(model, {"P": ti.P})
     with pytest.raises(ValueError, match="samples"):
         verify_terminal_set(model, ti, samples=0)
+
+
+# ------------------------------------------------------------------ PBH on small systems
+
+def _linear(A, B):
+    A, B = np.asarray(A, float), np.asarray(B, float)
+    return lambda x, u: ca.mtimes(ca.DM(A), x) + ca.mtimes(ca.DM(B), u)
+
+
+def test_uncontrollable_unstable_mode_is_named():
+    f = _linear(np.diag([0.5, 1.2]), [[1.0], [0.0]])
+    with pytest.raises(mpcc.NotStabilizableError, match="eigenvalue 1.2") as info:
+        mpcc.terminal_ingredients(f, [0.0, 0.0], [0.0], np.eye(2), [[1.0]], state_names=["a", "b"])
+    assert info.value.eigenvalues == [1.2]
+    np.testing.assert_allclose(np.abs(info.value.directions[0]), [[0.0, 1.0]], atol=1e-15)
+    assert "[1*b]" in str(info.value)
+
+
+def test_uncontrollable_rotation_on_the_unit_circle_is_not_stabilisable():
+    th = 0.3
+    A = np.zeros((3, 3))
+    A[:2, :2] = [[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]]
+    A[2, 2] = 0.9
+    with pytest.raises(mpcc.NotStabilizableError) as info:
+        mpcc.terminal_ingredients(_linear(A, [[0.0], [0.0], [1.0]]), np.zeros(3), [0.0], np.eye(3), [[1.0]])
+    eigs = sorted(info.value.eigenvalues, key=lambda z: z.imag)
+    np.testing.assert_allclose(eigs, [np.exp(-1j * th), np.exp(1j * th)], atol=1e-12)
+
+
+def test_uncontrollable_stable_mode_is_accepted():
+    """Stabilisable but not controllable: the PBH test only concerns |lambda| >= 1."""
+    f = _linear(np.diag([1.2, 0.5]), [[1.0], [0.0]])
+    ti = mpcc.terminal_ingredients(f, [0.0, 0.0], [0.0], np.eye(2), [[1.0]], u_bounds=([-1.0], [1.0]))
+    assert np.max(np.abs(np.linalg.eigvals(ti.A_K))) < 1
+    assert ti.certificate.holds
+
+
+# ------------------------------------------------------------------ helpers
+
+def test_linearise_matches_finite_differences():
+    f = bicycle_f()
+    x, u = np.array([0.2, 0.4, 0.7, 0.2]), np.zeros(2)
+    A, B = mpcc.linearise(f, x, u)
+    F = ca.Function("F", *(lambda xs, us: ([xs, us], [f(xs, us)]))(ca.SX.sym("x", 4), ca.SX.sym("u", 2)))
+    h = 1e-6
+    for j in range(2):
+        e = np.zeros(2)
+        e[j] = h
+        fd = (np.asarray(F(x, u + e)).ravel() - np.asarray(F(x, u - e)).ravel()) / (2 * h)
+        np.testing.assert_allclose(B[:, j], fd, rtol=1e-7, atol=1e-9)
+    np.testing.assert_array_equal(A, np.eye(4))  # v = 0: no state derivative survives
+    with pytest.raises(ValueError, match="not an equilibrium"):
+        mpcc.linearise(f, x, np.array([0.1, 0.0]))
+
+
+def test_remainder_bound_estimate_beats_dense_sampling(nonlinear_limited):
+    """IPOPT from few samples reaches the sup that 100 000 fresh samples approach from below."""
+    f, ti = nonlinear_limited
+    est = mpcc.remainder_bounds(f, ti, [ti.alpha], samples=30, seed=11)[0]
+    F = ca.Function("F", *(lambda x, u: ([x, u], [f(x, u)]))(ca.SX.sym("x", 4), ca.SX.sym("u", 2)))
+    rng = np.random.default_rng(12)
+    d = rng.standard_normal((100_000, 4))
+    d /= np.sqrt(np.einsum("ij,jk,ik->i", d, ti.P, d))[:, None]
+    x = np.sqrt(ti.alpha) * d * rng.random((len(d), 1)) ** 0.25
+    Fx = np.asarray(F(x.T, (x @ ti.K.T).T)).T
+    Phi = x @ ti.A_K.T - Fx
+    xWx = np.einsum("ij,jk,ik->i", x, ti.P - ti.Q_star, x)
+    cross = -np.einsum("ij,jk,ik->i", x, ti.A_K.T @ ti.P, Phi) / xWx
+    quad = np.einsum("ij,jk,ik->i", Phi, ti.P, Phi) / xWx
+    dense = [cross.max(), quad.max(), (2 * cross + quad).max()]
+    assert np.all(est >= np.array(dense) * (1 - 1e-9))
+    assert np.all(est <= np.array(dense) * 1.05)  # and not absurdly above: the sup is attained
+    # the estimate bisection used at the final alpha is the same quantity
+    np.testing.assert_allclose([ti.c1, ti.c2, ti.exact_ratio], est, rtol=1e-6)
+
+
+def test_remainder_bounds_rejects_bad_levels(nonlinear_limited):
+    f, ti = nonlinear_limited
+    with pytest.raises(ValueError, match="alphas"):
+        mpcc.remainder_bounds(f, ti, [1.0, -1.0])
+
+
+def test_closed_loop_trajectories_validation(nonlinear_limited):
+    f, ti = nonlinear_limited
+    with pytest.raises(ValueError, match=r"x0 must have shape \(S, 4\)"):
+        closed_loop_trajectories(f, ti, np.zeros((2, 3)), 5)
+    with pytest.raises(ValueError, match="steps"):
+        closed_loop_trajectories(f, ti, np.zeros((2, 4)), -1)
+    assert closed_loop_trajectories(f, ti, np.zeros((2, 4)), 3).shape == (4, 2, 4)
+
+
+def test_plot_terminal_set_returns_axes(nonlinear_limited):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    f, ti = nonlinear_limited
+    traj = closed_loop_trajectories(f, ti, ti.x_eq + 0.1, 5)
+    ax = mpcc.plot_terminal_set(ti, dims=(2, 3), trajectories=traj)
+    assert ax.lines  # the ellipse and the trajectories
+    fig, ax2 = plt.subplots()
+    assert mpcc.plot_terminal_set(ti, dims=(0, 1), space="input", ax=ax2) is ax2
+    # the drawn ellipse is the projection: its extreme vx is sqrt(alpha (P^-1)_22)
+    xs = ax.lines[0].get_xdata()
+    assert xs.max() == pytest.approx(np.sqrt(ti.alpha * np.linalg.inv(ti.P)[2, 2]), rel=1e-4)
+    with pytest.raises(ValueError, match="dims"):
+        mpcc.plot_terminal_set(ti, dims=(0, 0))
+    with pytest.raises(ValueError, match="space"):
+        mpcc.plot_terminal_set(ti, space="output")
+    plt.close("all")
+
+
+def test_position_invariance_translates_the_ingredients():
+    """Assumption 1: at another position the same K, P and alpha, the set shifted (no position bound)."""
+    model = mpcc.DragDoubleIntegrator(drag=2.0, a_max=5.0, v_max=5.0)
+    here = mpcc.terminal_ingredients(model, X0, U0, Q4, np.eye(2), verify=False)
+    there = mpcc.terminal_ingredients(model, [0.3, -0.7, 0.0, 0.0], U0, Q4, np.eye(2), verify_samples=2000)
+    np.testing.assert_allclose(there.K, here.K, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(there.P, here.P, rtol=1e-12)
+    assert there.alpha == pytest.approx(here.alpha, rel=1e-9)
+    assert there.limited_by == "nonlinearity" and there.certificate.holds
+    # a position bound (the region) now enters alpha_1 through the state rows
+    boxed = mpcc.terminal_ingredients(model, [0.3, -0.7, 0.0, 0.0], U0, Q4, np.eye(2),
+                                      x_bounds=([0.0, -1.0, -5.0, -5.0], [1.0, 0.0, 5.0, 5.0]), verify_samples=2000)
+    Pinv = np.linalg.inv(boxed.P)
+    KPK = boxed.K @ Pinv @ boxed.K.T
+    # nearest walls 0.3 away in px and py; |v| <= 5, |a| <= 5 from the model
+    expected = min(0.3 ** 2 / Pinv[0, 0], 0.3 ** 2 / Pinv[1, 1], 25 / Pinv[2, 2], 25 / Pinv[3, 3],
+                   25 / KPK[0, 0], 25 / KPK[1, 1])
+    assert boxed.alpha_input_closed_form == pytest.approx(expected, rel=1e-12)
+    assert boxed.alpha <= expected * (1 + 1e-12)
+    assert boxed.certificate.holds and boxed.certificate.worst_state_margin >= 0
