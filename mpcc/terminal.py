@@ -202,6 +202,32 @@ class TerminalIngredients:
     certificate: TerminalCertificate | None = None
     """Monte-Carlo certificate of the final set (None if verify=False)."""
 
+    def __post_init__(self):
+        # ingredients built or edited by hand (dataclasses.replace) get the same checks as computed ones
+        A = np.atleast_2d(np.asarray(self.A, dtype=float))
+        if A.ndim != 2 or A.shape[0] != A.shape[1]:
+            raise ValueError(f"A must be square (nx, nx), got shape {A.shape}")
+        nx = A.shape[0]
+        B = np.asarray(self.B, dtype=float)
+        if B.ndim != 2 or B.shape[0] != nx:
+            raise ValueError(f"B must have shape ({nx}, nu), got {B.shape}")
+        nu = B.shape[1]
+        for name, shape in (("K", (nu, nx)), ("A_K", (nx, nx)), ("P", (nx, nx)), ("Q", (nx, nx)),
+                            ("R", (nu, nu)), ("Q_star", (nx, nx)), ("x_eq", (nx,)), ("u_eq", (nu,))):
+            val = np.asarray(getattr(self, name), dtype=float)
+            if val.shape != shape:
+                raise ValueError(f"{name} must have shape {shape}, got {val.shape}")
+            if not np.all(np.isfinite(val)):
+                raise ValueError(f"{name} has non-finite entries")
+        _weight(self.P, nx, "P", definite=True)
+        if not (np.isfinite(self.c_max) and 0.0 < self.c < self.c_max):
+            raise ValueError(f"c must lie in the admissible range (0, {self.c_max:.6g}), got {self.c!r}")
+        if not (self.alpha > 0 and not np.isnan(self.alpha)):
+            raise ValueError(f"alpha must be positive, got {self.alpha!r}")
+        for name, (Ap, bp), n in (("u_polytope", self.u_polytope, nu), ("x_polytope", self.x_polytope, nx)):
+            if np.ndim(Ap) != 2 or np.shape(Ap)[1] != n or np.shape(bp) != (np.shape(Ap)[0],):
+                raise ValueError(f"{name} must be (A (m, {n}), b (m,))")
+
     @property
     def nx(self) -> int:
         return self.A.shape[0]

@@ -540,3 +540,21 @@ def test_position_invariance_translates_the_ingredients():
     assert boxed.alpha_input_closed_form == pytest.approx(expected, rel=1e-12)
     assert boxed.alpha <= expected * (1 + 1e-12)
     assert boxed.certificate.holds and boxed.certificate.worst_state_margin >= 0
+
+
+@pytest.mark.parametrize("change, match", [
+    (dict(P=np.ones((4, 3))), r"P must have shape \(4, 4\)"),
+    (dict(P=np.triu(np.ones((4, 4)))), "P must be symmetric"),
+    (dict(P=-np.eye(4)), "P must be positive definite"),
+    (dict(K=np.zeros((4, 2))), r"K must have shape \(2, 4\)"),
+    (dict(c=1.0), "admissible range"),
+    (dict(alpha=0.0), "alpha must be positive"),
+    (dict(alpha=float("nan")), "alpha must be positive"),
+    (dict(x_eq=np.zeros(3)), "x_eq must have shape"),
+])
+def test_edited_ingredients_are_validated(robot, change, match):
+    import dataclasses
+
+    _, ti = robot
+    with pytest.raises(ValueError, match=match):
+        dataclasses.replace(ti, **change)
