@@ -481,7 +481,8 @@ def _lqr(A, B, Q, R):
     try:
         K_ctrl, S, _ = control.dlqr(A, B, Q, R)
     except Exception as exc:  # noqa: BLE001 - dlqr raises several types
-        raise ValueError(f"LQR (control.dlqr) failed for the linearisation: {exc}") from exc
+        raise ValueError(f"LQR (control.dlqr) failed for the linearisation: {exc} "
+                         "(the Riccati equation needs (Q, A) detectable, e.g. Q positive definite)") from exc
     K = -np.asarray(K_ctrl, dtype=float)  # dlqr's u = -K x; our law is u = K x
     return K, np.asarray(S, dtype=float)
 

@@ -386,8 +386,10 @@ def test_nonsmooth_jacobian_is_reported():
 
 
 def test_undetectable_weights_are_rejected():
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="not stable"):
         call(Q=np.zeros((4, 4)))
+    with pytest.raises(ValueError, match="detectable"):
+        call(Q=np.diag([1.0, 0.0, 0.0, 0.0]))  # the py axis is invisible to Q
 
 
 def test_unknown_keyword_is_type_error():
@@ -558,3 +560,12 @@ def test_edited_ingredients_are_validated(robot, change, match):
     _, ti = robot
     with pytest.raises(ValueError, match=match):
         dataclasses.replace(ti, **change)
+
+
+def test_docstring_example_runs():
+    import doctest
+
+    import mpcc.terminal
+
+    result = doctest.testmod(mpcc.terminal, optionflags=doctest.ELLIPSIS)
+    assert result.attempted > 0 and result.failed == 0
