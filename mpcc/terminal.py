@@ -67,14 +67,14 @@ import numpy as np
 
 __all__ = [
     "NotStabilizableError",
-    "TerminalIngredients",
     "TerminalCertificate",
-    "terminal_ingredients",
-    "verify_terminal_set",
+    "TerminalIngredients",
     "closed_loop_trajectories",
     "linearise",
-    "remainder_bounds",
     "plot_terminal_set",
+    "remainder_bounds",
+    "terminal_ingredients",
+    "verify_terminal_set",
 ]
 
 _CONDITIONS = ("split", "exact")
@@ -145,8 +145,8 @@ class TerminalCertificate:
             ("invariance", self.invariance_violations, self.worst_invariance_margin),
             ("decrease (Lemma 4)", self.decrease_violations, self.worst_decrease_margin),
         ]
-        lines = [f"terminal set x'Px <= {self.alpha:.6g}: {self.samples} samples, seed {self.seed}, "
-                 f"{'HOLDS' if self.holds else 'FAILS'}"]
+        lines = [(f"terminal set x'Px <= {self.alpha:.6g}: {self.samples} samples, seed {self.seed}, "
+                  f"{'HOLDS' if self.holds else 'FAILS'}")]
         lines += [f"  {name:20s} violations {n:6d}   worst margin {m:+.4e}" for name, n, m in rows]
         return "\n".join(lines)
 
@@ -255,9 +255,9 @@ class TerminalIngredients:
         lines = [
             f"c = {self.c:.6g} in (0, {self.c_max:.6g}),  rho(A_K) = {np.max(np.abs(np.linalg.eigvals(self.A_K))):.6g}",
             f"alpha_1 (cvxpy) = {self.alpha_input:.6g}   closed form = {self.alpha_input_closed_form:.6g}",
-            f"alpha = {self.alpha:.6g}  ({self.condition} condition; limited by {self.limited_by}); "
-            f"c1 = {self.c1:.4g}, c2 = {self.c2:.4g}, 2c1+c2 = {2 * self.c1 + self.c2:.4g}, "
-            f"exact ratio = {self.exact_ratio:.4g}",
+            (f"alpha = {self.alpha:.6g}  ({self.condition} condition; limited by {self.limited_by}); "
+             f"c1 = {self.c1:.4g}, c2 = {self.c2:.4g}, 2c1+c2 = {2 * self.c1 + self.c2:.4g}, "
+             f"exact ratio = {self.exact_ratio:.4g}"),
         ]
         if self.certificate is not None:
             lines.append(self.certificate.summary())
@@ -376,14 +376,14 @@ def _symbolic_model(f, nx, nu):
     u = ca.SX.sym("u", nu)
     try:
         out = f(x, u)
-    except Exception as exc:  # noqa: BLE001 - any failure means f is not CasADi-compatible
+    except Exception as exc:  # any failure means f is not CasADi-compatible
         raise ValueError(f"f(x, u) must be written with CasADi operations and accept x of size nx={nx} "
                          f"(from x_eq) and u of size nu={nu} (from u_eq); calling it on SX symbols failed: {exc}") from exc
     if isinstance(out, (list, tuple)):
         out = ca.vertcat(*out)
     try:
         out = ca.SX(out)
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         raise ValueError(f"f(x, u) must return a CasADi expression, got {type(out).__name__}") from exc
     if out.shape not in ((nx, 1), (1, nx)):
         raise ValueError(f"f(x, u) must return nx = {nx} values (the size of x_eq), got shape {out.shape}")
@@ -480,7 +480,7 @@ def _pbh(A, B, state_names):
 def _lqr(A, B, Q, R):
     try:
         K_ctrl, S, _ = control.dlqr(A, B, Q, R)
-    except Exception as exc:  # noqa: BLE001 - dlqr raises several types
+    except Exception as exc:  # dlqr raises several types
         raise ValueError(f"LQR (control.dlqr) failed for the linearisation: {exc} "
                          "(the Riccati equation needs (Q, A) detectable, e.g. Q positive definite)") from exc
     K = -np.asarray(K_ctrl, dtype=float)  # dlqr's u = -K x; our law is u = K x

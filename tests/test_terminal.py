@@ -34,6 +34,12 @@ def bicycle_f(Ts=0.1, L=0.005):
     return f
 
 
+def casadi_function(f, nx, nu):
+    """f traced on SX symbols, for evaluating it outside the package."""
+    x, u = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
+    return ca.Function("F", [x, u], [f(x, u)])
+
+
 X0, U0 = np.zeros(4), np.zeros(2)
 Q4, R2 = np.eye(4), 0.1 * np.eye(2)
 UBOX = (-np.ones(2), np.ones(2))
@@ -222,7 +228,7 @@ def test_decrease_identity_of_the_derivation(nonlinear_limited):
     """V(F) - V + x'Q*x = -c x'(P-Q*)x - 2 x'A_K'P Phi + Phi'P Phi (module docstring)."""
     f, ti = nonlinear_limited
     rng = np.random.default_rng(3)
-    F = ca.Function("F", *(lambda x, u: ([x, u], [f(x, u)]))(ca.SX.sym("x", 4), ca.SX.sym("u", 2)))
+    F = casadi_function(f, 4, 2)
     for x in rng.normal(scale=0.7, size=(50, 4)):
         Fx = np.asarray(F(x, ti.K @ x)).ravel()
         Phi = ti.A_K @ x - Fx
@@ -452,7 +458,7 @@ def test_linearise_matches_finite_differences():
     f = bicycle_f()
     x, u = np.array([0.2, 0.4, 0.7, 0.2]), np.zeros(2)
     A, B = mpcc.linearise(f, x, u)
-    F = ca.Function("F", *(lambda xs, us: ([xs, us], [f(xs, us)]))(ca.SX.sym("x", 4), ca.SX.sym("u", 2)))
+    F = casadi_function(f, 4, 2)
     h = 1e-6
     for j in range(2):
         e = np.zeros(2)
@@ -468,7 +474,7 @@ def test_remainder_bound_estimate_beats_dense_sampling(nonlinear_limited):
     """IPOPT from few samples reaches the sup that 100 000 fresh samples approach from below."""
     f, ti = nonlinear_limited
     est = mpcc.remainder_bounds(f, ti, [ti.alpha], samples=30, seed=11)[0]
-    F = ca.Function("F", *(lambda x, u: ([x, u], [f(x, u)]))(ca.SX.sym("x", 4), ca.SX.sym("u", 2)))
+    F = casadi_function(f, 4, 2)
     rng = np.random.default_rng(12)
     d = rng.standard_normal((100_000, 4))
     d /= np.sqrt(np.einsum("ij,jk,ik->i", d, ti.P, d))[:, None]
@@ -510,7 +516,7 @@ def test_plot_terminal_set_returns_axes(nonlinear_limited):
     traj = closed_loop_trajectories(f, ti, ti.x_eq + 0.1, 5)
     ax = mpcc.plot_terminal_set(ti, dims=(2, 3), trajectories=traj)
     assert ax.lines  # the ellipse and the trajectories
-    fig, ax2 = plt.subplots()
+    _, ax2 = plt.subplots()
     assert mpcc.plot_terminal_set(ti, dims=(0, 1), space="input", ax=ax2) is ax2
     # the drawn ellipse is the projection: its extreme vx is sqrt(alpha (P^-1)_22)
     xs = ax.lines[0].get_xdata()
