@@ -14,9 +14,11 @@ so it is read off the triangulation without clipping, vectorised over all such
 cells. Only the O(sqrt M) cells near the boundary of ``Q`` are clipped: the
 region polygon is cut by the perpendicular bisectors with the cell's Delaunay
 neighbours, which is exact because ``V_i(p) = Q ∩ (∩_{j in N(i)} H_ij)``.
-Degenerate inputs (M < 3, collinear robots, points Qhull merges) fall back to an
-exact clipping that visits the other robots nearest first and stops once no
-farther robot can cut the cell.
+Four far-away points, which provably own no part of ``Q``, are added to the
+triangulation so that M < 3 and collinear robots need no special case. If Qhull
+still fails or drops a point that is not coincident, an exact clipping that
+visits the other robots nearest first (stopping once no farther robot can cut
+the cell) is used instead.
 
 All computation happens in a normalised frame (region centroid at the origin,
 region diameter 1), so tolerances are relative to the size of the region and
@@ -455,6 +457,14 @@ def _fan(points, polygons):
     return owner, verts, verts[nxt]
 
 
+# Four far points added to every triangulation (normalised frame: the region lies
+# within distance 1 of the origin). Each is farther than 3 from any point of the
+# region while every robot is within 1 of it, so they own no part of the region;
+# they make the triangulation non-degenerate for M < 3 or collinear robots and
+# put every robot off the hull, so no Voronoi cell is unbounded.
+_FAR = np.array([[4.0, 0.0], [0.0, 4.0], [-4.0, 0.0], [0.0, -4.0]])
+
+
 def _diagram(positions, region, check=True):
     """Compute the bounded Voronoi diagram (see the module docstring)."""
     p = _check_positions(positions, region) if check else np.array(positions, dtype=float)
@@ -463,47 +473,44 @@ def _diagram(positions, region, check=True):
     rv = (region.vertices - origin) / scale
     region_poly = [tuple(v) for v in rv.tolist()]
     m = len(pts)
-    tri = None
-    if m >= 3:
-        try:
-            tri = Delaunay(pts)
-        except QhullError:
-            tri = None
-        if tri is not None and len(tri.coplanar):
-            # Qhull left a point out: it duplicates (or nearly) another point.
-            c = tri.coplanar[0]
-            if np.linalg.norm(pts[c[0]] - pts[c[2]]) <= COINCIDENCE_TOL:
-                raise _coincidence_error(p, c[0], c[2])
-            tri = None
+    aug = np.concatenate([pts, _FAR])
+    try:
+        tri = Delaunay(aug)
+    except QhullError:
+        tri = None
+    if tri is not None and len(tri.coplanar):
+        # Qhull left a point out: it duplicates (or nearly) another point.
+        c = tri.coplanar[0]
+        if np.linalg.norm(aug[c[0]] - aug[c[2]]) <= COINCIDENCE_TOL:
+            raise _coincidence_error(p, c[0], c[2])
+        tri = None
     if tri is None:
         return _diagram_by_clipping(p, pts, origin, scale, region_poly)
 
     indptr, nbr = tri.vertex_neighbor_vertices
-    src = np.repeat(np.arange(m), np.diff(indptr))
-    edge = pts[nbr] - pts[src]
-    elen = np.einsum("ij,ij->i", edge, edge)
-    k = int(np.argmin(elen))
-    if elen[k] <= COINCIDENCE_TOL ** 2:
-        raise _coincidence_error(p, src[k], nbr[k])
+    src = np.repeat(np.arange(len(aug)), np.diff(indptr))
+    real = (src < m) & (nbr < m)
+    if real.any():
+        edge = aug[nbr[real]] - aug[src[real]]
+        elen = np.einsum("ij,ij->i", edge, edge)
+        k = int(np.argmin(elen))
+        if elen[k] <= COINCIDENCE_TOL ** 2:
+            raise _coincidence_error(p, src[real][k], nbr[real][k])
 
     simp = tri.simplices
-    cc = _circumcentres(pts[simp])
+    cc = _circumcentres(aug[simp])
     A, b = region.halfspaces()
     b_n = (b - A @ origin) / scale
     cc_out = np.any(cc @ A.T > b_n, axis=1)
-    boundary = np.zeros(m, dtype=bool)
+    boundary = np.zeros(len(aug), dtype=bool)
     boundary[simp[cc_out].ravel()] = True
+    boundary[m:] = True
     neigh = tri.neighbors
-    hull_t, hull_k = np.nonzero(neigh < 0)
-    boundary[simp[hull_t, (hull_k + 1) % 3]] = True
-    boundary[simp[hull_t, (hull_k + 2) % 3]] = True
 
     # Voronoi edge dual to the Delaunay edge opposite local vertex k of triangle t
     t_idx, k_idx = np.nonzero(neigh > np.arange(len(simp))[:, None])
     other = neigh[t_idx, k_idx]
-    u = simp[t_idx, (k_idx + 1) % 3]
-    w = simp[t_idx, (k_idx + 2) % 3]
-    owner = np.concatenate([u, w])
+    owner = np.concatenate([simp[t_idx, (k_idx + 1) % 3], simp[t_idx, (k_idx + 2) % 3]])
     ea = np.concatenate([cc[t_idx], cc[t_idx]])
     eb = np.concatenate([cc[other], cc[other]])
     keep = ~boundary[owner]
@@ -511,16 +518,17 @@ def _diagram(positions, region, check=True):
 
     polygons = {}
     pl = pts.tolist()
-    for i in np.flatnonzero(boundary).tolist():
-        poly = _clip_cell(i, pl, nbr[indptr[i]:indptr[i + 1]].tolist(), region_poly)
+    for i in np.flatnonzero(boundary[:m]).tolist():
+        nb = nbr[indptr[i]:indptr[i + 1]]
+        poly = _clip_cell(i, pl, nb[nb < m].tolist(), region_poly)
         polygons[i] = np.array(poly)
     fo, fa, fb = _fan(pts, polygons)
     return _Diagram(p, origin, scale, pts, np.concatenate([owner, fo]), np.concatenate([ea, fa]),
-                    np.concatenate([eb, fb]), polygons, ~boundary)
+                    np.concatenate([eb, fb]), polygons, ~boundary[:m])
 
 
 def _diagram_by_clipping(p, pts, origin, scale, region_poly):
-    """Exact fallback for M < 3, collinear robots or robots Qhull cannot triangulate."""
+    """Exact clipping without a triangulation: the fallback when Qhull fails, and the reference."""
     m = len(pts)
     pl = pts.tolist()
     tree = cKDTree(pts) if m > 1 else None

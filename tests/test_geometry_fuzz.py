@@ -1,0 +1,117 @@
+"""Issue 6: geometry fuzzing. Degenerate fleets and extreme scales give a correct
+partition (cells tile the region) or a clear ValueError, never NaN or a crash."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from mpcc import ConvexPolygon, centroids, coverage_cost, voronoi_cells
+from mpcc.geometry import COINCIDENCE_TOL
+
+from test_geometry_reference import random_convex_polygon, random_points_in
+
+
+def _assert_partition(p, region, rel=1e-8):
+    """Cells tile the region, contain their robots, centroids are finite and inside."""
+    cells = voronoi_cells(p, region)
+    areas = np.array([c.area for c in cells])
+    assert np.isfinite(areas).all() and (areas >= 0).all()
+    assert abs(areas.sum() - region.area) <= rel * region.area
+    D = region.diameter
+    for c, q in zip(cells, p):
+        assert np.isfinite(c.vertices).all()
+        assert c.contains(q, tol=rel) or c.area <= rel * region.area
+    # nearest-robot ownership on sample points
+    rng = np.random.default_rng(0)
+    s = random_points_in(rng, region.vertices, 60)
+    d = np.linalg.norm(s[:, None] - p[None], axis=2)
+    for k, i in enumerate(np.argmin(d, axis=1)):
+        assert cells[i].contains(s[k], tol=rel)
+    c = centroids(p, region)
+    assert np.isfinite(c).all()
+    assert region.contains(c, tol=rel).all()
+    h = coverage_cost(p, region)
+    assert np.isfinite(h) and h >= 0
+    return cells
+
+
+def _partition_or_clear_error(p, region):
+    try:
+        return _assert_partition(p, region)
+    except ValueError as exc:
+        msg = str(exc)
+        assert "coincident" in msg or "outside" in msg, msg
+        return None
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(2, 40), jitter=st.sampled_from([0.0, 1e-14, 1e-12, 1e-9, 1e-6]))
+def test_nearly_collinear_robots(seed, m, jitter):
+    rng = np.random.default_rng(seed)
+    region = ConvexPolygon.box(0, 0, 1, 1)
+    a, b = rng.random(2), rng.random(2)
+    t = np.sort(rng.random(m))
+    p = a + t[:, None] * (b - a)
+    p += jitter * rng.standard_normal((m, 2))
+    p = np.clip(p, 0, 1)
+    _partition_or_clear_error(p, region)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(2, 50), gap=st.sampled_from([1e-14, 1e-12, 1e-11, 1e-9, 1e-7]))
+def test_nearly_coincident_robots(seed, m, gap):
+    rng = np.random.default_rng(seed)
+    region = ConvexPolygon(random_convex_polygon(rng, 7))
+    p = random_points_in(rng, region.vertices, m)
+    direction = rng.standard_normal(2)
+    p[-1] = p[0] + gap * region.diameter * direction / np.linalg.norm(direction)
+    if not region.contains(p[-1]):
+        p[-1] = p[0] - (p[-1] - p[0])
+    if gap * 0.999 <= COINCIDENCE_TOL:
+        with pytest.raises(ValueError, match=rf"robots 0 and {m - 1} are coincident"):
+            voronoi_cells(p, region)
+    else:
+        assert _assert_partition(p, region) is not None
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 60), exponent=st.integers(-6, 6),
+       offset=st.floats(-1, 1))
+def test_scales_from_1e_minus_6_to_1e6(seed, m, exponent, offset):
+    rng = np.random.default_rng(seed)
+    s = 10.0 ** exponent
+    verts = random_convex_polygon(rng, 8) * s + offset * s * 10
+    region = ConvexPolygon(verts)
+    p = random_points_in(rng, region.vertices, m)
+    cells = _partition_or_clear_error(p, region)
+    assert cells is not None
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 40), thin=st.sampled_from([1e-2, 1e-4, 1e-6, 1e-8]),
+       angle=st.floats(0, np.pi))
+def test_thin_regions(seed, m, thin, angle):
+    rng = np.random.default_rng(seed)
+    R = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    verts = np.array([[0, 0], [1, 0], [1.0, thin], [0.3, 1.5 * thin]]) @ R.T
+    region = ConvexPolygon(verts)
+    p = random_points_in(rng, region.vertices, m)
+    _partition_or_clear_error(p, region)
+
+
+@pytest.mark.parametrize("positions", [
+    [[0.5, 0.5]],
+    [[0, 0], [1, 1]],
+    [[0, 0], [1, 0], [1, 1], [0, 1]],
+    [[0.5, 0], [0.5, 1], [0, 0.5], [1, 0.5], [0.5, 0.5]],   # cocircular about the centre
+])
+def test_corner_cases_on_the_unit_square(positions):
+    _assert_partition(np.array(positions, float), ConvexPolygon.box(0, 0, 1, 1))
+
+
+def test_ten_thousand_collinear_robots():
+    x = np.linspace(0.0, 1.0, 10000)
+    p = np.column_stack([x, 0.5 + 0 * x])
+    cells = voronoi_cells(p, ConvexPolygon.box(0, 0, 1, 1))
+    assert sum(c.area for c in cells) == pytest.approx(1.0, rel=1e-12)
