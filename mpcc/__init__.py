@@ -28,6 +28,7 @@ _EXPORTS = {
     "plot_partition": "plotting",
     "plot_cost": "plotting",
     "plot_density": "plotting",
+    "plot_proposition1": "plotting",
     # Proposition 1
     "check_proposition1": "proposition1",
     "Proposition1Report": "proposition1",

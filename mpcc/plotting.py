@@ -11,7 +11,7 @@ import numpy as np
 from .coverage import partition as _partition
 from .geometry import ConvexPolygon, _check_region
 
-__all__ = ["plot_partition", "plot_cost", "plot_density"]
+__all__ = ["plot_partition", "plot_cost", "plot_density", "plot_proposition1"]
 
 
 def _axes(ax):
@@ -156,4 +156,46 @@ def plot_density(density, region, ax=None, resolution=200, cmap="Greens", colorb
     if colorbar:
         ax.figure.colorbar(mesh, ax=ax, label="Φ")
     ax.set_aspect("equal")
+    return ax
+
+
+def plot_proposition1(report, ax=None, label=None, **scatter_kwargs):
+    """Scatter ``||T_i(p) - c_i(p)||`` against ``||p_i - c_i(p)||`` for every iterate and robot.
+
+    Points on or below the diagonal satisfy condition (1) of Proposition 1;
+    violations of (1) are drawn in red.
+
+    Parameters
+    ----------
+    report : Proposition1Report
+    ax : matplotlib Axes, optional
+    label : str, optional
+    **scatter_kwargs
+        Passed to ``ax.scatter``.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    dp = np.asarray(report.dist_p, dtype=float).ravel()
+    dt = np.asarray(report.dist_T, dtype=float).ravel()
+    ax = _axes(ax)
+    ok = (dp > 0) & (dt > 0)
+    bad = np.zeros(report.dist_p.shape, dtype=bool)
+    for k, i, cond in report.violations:
+        if cond == 1:
+            bad[k, i] = True
+    bad = bad.ravel()
+    ax.scatter(dp[ok & ~bad], dt[ok & ~bad], s=8, label=label, **scatter_kwargs)
+    if (ok & bad).any():
+        ax.scatter(dp[ok & bad], dt[ok & bad], s=12, color="tab:red", marker="x",
+                   label="violates (1)" if label is None else f"{label}: violates (1)")
+    if ok.any():
+        lo = min(dp[ok].min(), dt[ok].min())
+        hi = max(dp[ok].max(), dt[ok].max())
+        ax.plot([lo, hi], [lo, hi], color="0.4", lw=0.8, ls="--")
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+    ax.set_xlabel(r"$\|p_i - c_i(p)\|$")
+    ax.set_ylabel(r"$\|T_i(p) - c_i(p)\|$")
     return ax
