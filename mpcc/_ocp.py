@@ -101,7 +101,9 @@ class _Builder:
             e = expr[i]
             if not ca.depends_on(e, allv):
                 val = float(ca.evalf(e))
-                if val > ub[i] + 1e-9:
+                # a constant row cannot be enforced, only checked; 1e-6 absorbs the
+                # back-off margin when a terminal ellipsoid touches a constraint exactly
+                if val > ub[i] + 1e-6:
                     raise ValueError(f"{what} row {i} cannot be met: {val:.6g} > {ub[i]:.6g}")
                 continue
             jac = ca.jacobian(e, allv)
@@ -154,8 +156,14 @@ def ellipsoid_tightening(A, P, alpha, K=None):
 
 
 def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
-                    ingredients=None, norm_epsilon=1e-4):
-    """Transcribe problem (4)-(5) for ``model``; see the module docstring."""
+                    ingredients=None, norm_epsilon=1e-5, margin=1e-7):
+    """Transcribe problem (4)-(5) for ``model``; see the module docstring.
+
+    Every constraint is imposed with a back-off ``margin``: interior-point solvers
+    relax bounds by ~1e-8 and meet the dynamics to ~1e-10, and the back-off keeps the
+    applied trajectory (recomputed exactly with ``model.step``) inside the true
+    constraints instead of on the wrong side of them by round-off.
+    """
     N, nx, nu = horizon, model.nx, model.nu
     B = _Builder()
     x0p = ca.SX.sym("x0", nx)
@@ -173,6 +181,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     else:
         tight_x = np.zeros(model.A_x.shape[0])
         tight_u = np.zeros(model.A_u.shape[0])
+    bx, bu = model.b_x - margin, model.b_u - margin
 
     Qd, Rd = ca.DM(Q), ca.DM(R)
     xs, ws, us = [], [], []
@@ -193,11 +202,11 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
         if k == 0:
             B.equal(xk - x0p)                                   # (4c)
             if model.A_x.shape[0]:
-                B.upper(model.A_x @ xb, model.b_x - tight_x, [wk], [iw], "steady-state x_bar in X")
+                B.upper(model.A_x @ xb, bx - tight_x, [wk], [iw], "steady-state x_bar in X")
             if model.A_u.shape[0]:
-                B.upper(model.A_u @ ub, model.b_u - tight_u, [wk], [iw], "steady-state u_bar in U")
+                B.upper(model.A_u @ ub, bu - tight_u, [wk], [iw], "steady-state u_bar in U")
             if model.steady_function is not None and model.n_steady:
-                B._bound(iw[model.p:], lo=model.steady_lower, hi=model.steady_upper)
+                B._bound(iw[model.p:], lo=model.steady_lower + margin, hi=model.steady_upper - margin)
             if ss_res is not None:                              # (4h), implicit form only
                 B.equal(ca.substitute(ss_res, wsym, wk))
             d = rb - rp
@@ -207,12 +216,12 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
                 cost += target_weight * (ca.sqrt(ca.sumsqr(d) + norm_epsilon ** 2) - norm_epsilon)
         elif k < N or terminal == "none":
             if model.A_x.shape[0]:                              # (4e), state part
-                B.upper(model.A_x @ xk, model.b_x, [xk], [ix], f"state constraint at stage {k}")
+                B.upper(model.A_x @ xk, bx, [xk], [ix], f"state constraint at stage {k}")
         if k < N:
             uk, iu = B.var(f"u{k}", nu)
             us.append(uk), idx_u.append(iu)
             if model.A_u.shape[0]:                              # (4e), input part
-                B.upper(model.A_u @ uk, model.b_u, [uk], [iu], f"input constraint at stage {k}")
+                B.upper(model.A_u @ uk, bu, [uk], [iu], f"input constraint at stage {k}")
             dx, du = xk - xb, uk - ub
             cost += ca.bilin(Qd, dx, dx) + ca.bilin(Rd, du, du)
         else:                                                   # (4f)
@@ -225,9 +234,18 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
                 cost += ca.bilin(Pd, dx, dx)
         g_stage.append((start, B.rows()))
 
+    lbx, ubx = np.concatenate(B.lbx), np.concatenate(B.ubx)
+    empty = np.flatnonzero(lbx > ubx)
+    if empty.size:
+        j = int(empty[0])
+        what = ("a steady-state variable" if j in idx_w[0] else "a decision variable")
+        hint = (" (the terminal ellipsoid does not fit in the state constraints around any "
+                "admissible steady state; use a smaller alpha)" if terminal == "ellipsoid" else "")
+        raise ValueError(f"no admissible steady state: bounds on {what} (index {j}) are empty, "
+                         f"{lbx[j]:.6g} > {ubx[j]:.6g}{hint}")
     nlp = {"x": ca.vertcat(*B.z), "p": ca.vertcat(x0p, rp), "f": cost,
            "g": ca.vertcat(*B.g) if B.g else ca.SX(0, 1)}
-    return StageOCP(nlp=nlp, lbx=np.concatenate(B.lbx), ubx=np.concatenate(B.ubx),
+    return StageOCP(nlp=nlp, lbx=lbx, ubx=ubx,
                     lbg=np.concatenate(B.lbg), ubg=np.concatenate(B.ubg), equality=B.eq,
                     idx_x=np.array(idx_x), idx_w=np.array(idx_w), idx_u=np.array(idx_u),
                     g_stage=g_stage, xbar=steady, nw=nw, tightening_x=tight_x, tightening_u=tight_u)

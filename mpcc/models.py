@@ -391,6 +391,19 @@ class Model:
                                  f"row {j} ({self.input_labels[j]}) by {excess[j]:.3g}")
         return u
 
+    def __getstate__(self):
+        # the user's Python callables may be lambdas; the traced CasADi functions
+        # carry everything needed and pickle (so models can go to worker processes)
+        state = dict(self.__dict__)
+        state.pop("_f", None)
+        state.pop("_steady", None)
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        self._f = self.function
+        self._steady = self.steady_function
+
     def __repr__(self):
         return (f"{type(self).__name__}(name={self.name!r}, nx={self.nx}, nu={self.nu}, "
                 f"state rows={self.A_x.shape[0]}, input rows={self.A_u.shape[0]}, n_steady={self.n_steady})")

@@ -364,24 +364,33 @@ class TrackingMPC:
         z0, lam_g, lam_x = self._initial_guess(x0, warm_start)
         p = np.concatenate([x0, reference])
         best, statuses, total_time, total_iter = None, [], 0.0, 0
-        attempts = [(z0, lam_g, lam_x)]
-        while attempts:
-            z_init, lg, lx = attempts.pop(0)
-            sol, status, dt, its = self._attempt(z_init, lg, lx, p, x0, reference)
+        sol, status, total_time, total_iter = self._attempt(z0, lam_g, lam_x, p, x0, reference)
+        statuses.append(status)
+        retries = []
+        if sol is None and warm_start is not None:
+            # after a large reference jump the shifted plan can be a poor start; the
+            # robot held at rest is the cold start that the solver handles best
+            retries.append(self._initial_guess(x0, None)[0])
+        if sol is None or self._stalled(sol, x0):
+            # at rest with the reference elsewhere the NLP has a stationary point where
+            # no input moves the robot to first order (a bicycle facing perpendicular to
+            # its reference); a perturbed start escapes it
+            w = sol.w if sol is not None else self._hold_steady(x0)
+            retries.append(self._perturbed_guess(x0, w))
+        best = sol
+        for z_init in retries:
+            if best is not None and not self._stalled(best, x0):
+                break
+            cand, status, dt, its = self._attempt(z_init, None, None, p, x0, reference)
             total_time += dt
             total_iter += its
             statuses.append(status)
-            if sol is not None and (best is None or sol.cost < best.cost - 1e-12):
-                best = sol
-            if best is not None and not attempts and len(statuses) == 1 and self._stalled(best, x0):
-                # at rest with the reference elsewhere, the NLP has a stationary point where
-                # no input moves the robot to first order (e.g. a bicycle facing
-                # perpendicular to its reference); a perturbed start escapes it
-                attempts.append((self._perturbed_guess(x0, best.w), None, None))
+            if cand is not None and (best is None or cand.cost < best.cost - 1e-12):
+                best = cand
         if best is not None:
             best.solve_time, best.iterations = total_time, total_iter
             return best
-        return self._fallback(x0, reference, warm_start, statuses[-1], total_time, total_iter)
+        return self._fallback(x0, reference, warm_start, "; ".join(statuses), total_time, total_iter)
 
     def _attempt(self, z_init, lam_g, lam_x, p, x0, reference):
         """One solve, with IPOPT rescuing a failed fatrop solve; (solution or None, status, time, iters)."""
@@ -408,10 +417,10 @@ class TrackingMPC:
             if res is None or not ok:
                 continue
             z = np.asarray(res["x"]).ravel()
-            sol = self._unpack(z, x0, reference, np.asarray(res["lam_g"]).ravel(),
-                               np.asarray(res["lam_x"]).ravel(), ", ".join(words), 0.0, 0)
-            problem = self._check(sol, z)
+            problem = self._check(z, np.asarray(res["g"]).ravel())
             if problem is None:
+                sol = self._unpack(z, x0, reference, np.asarray(res["lam_g"]).ravel(),
+                                   np.asarray(res["lam_x"]).ravel(), ", ".join(words), float(res["f"]))
                 return sol, sol.status, total_time, total_iter
             words[-1] += f" -> rejected: {problem}"
         return None, ", ".join(words), total_time, total_iter
@@ -432,28 +441,34 @@ class TrackingMPC:
         z[o.idx_x], z[o.idx_w], z[o.idx_u] = m.simulate(x0, us), w, us
         return z
 
-    def _unpack(self, z, x0, reference, lam_g, lam_x, status, solve_time, iterations):
+    def _unpack(self, z, x0, reference, lam_g, lam_x, status, cost):
         o = self.ocp
         w = z[o.idx_w[0]]
         xb, ub, rb = (np.asarray(v, dtype=float).ravel() for v in o.xbar(w))
         x_pred, u_pred = z[o.idx_x], z[o.idx_u]
-        cost = float(self._cost_fn(z, np.concatenate([x0, reference])))
+        # x_0 is the parameter x0 itself, not the solver's copy of it
+        x_pred[0] = x0
         return MPCSolution(u0=u_pred[0].copy(), x_pred=x_pred, u_pred=u_pred, x_bar=xb, u_bar=ub,
-                           r_bar=rb, cost=cost, success=True, status=status, solve_time=solve_time,
-                           iterations=iterations, fallback=False, w=w, x0=x0, reference=reference,
+                           r_bar=rb, cost=cost, success=True, status=status, solve_time=0.0,
+                           iterations=0, fallback=False, w=w, x0=x0, reference=reference,
                            lam_g=lam_g, lam_x=lam_x)
 
-    def _check(self, sol, z):
-        """Reject a 'converged' plan that is not finite or breaks a constraint by > 1e-6."""
-        if not np.all(np.isfinite(z)):
+    def _check(self, z, g):
+        """Reject a 'converged' point that is not finite or breaks a constraint by > 1e-6.
+
+        The NLP's own residuals are used: its dynamics rows are ``model.function``,
+        the very function ``model.step`` evaluates, and its bounds are the true
+        constraints tightened by the back-off margin.
+        """
+        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(g))):
             return "non_finite_solution"
-        m = self.model
-        viol = max(float(np.max(m.input_violation(sol.u_pred), initial=0.0)),
-                   float(np.max(m.state_violation(sol.x_pred[1:]), initial=0.0)))
-        dyn = max(float(np.max(np.abs(m.step(sol.x_pred[k], sol.u_pred[k]) - sol.x_pred[k + 1])))
-                  for k in range(self.horizon))
-        if viol > _FEAS_TOL or dyn > _FEAS_TOL:
-            return f"infeasible_plan(constraint {viol:.2g}, dynamics {dyn:.2g})"
+        o = self.ocp
+        viol = 0.0
+        if g.size:
+            viol = max(float(np.max(g - o.ubg)), float(np.max(o.lbg - g)))
+        viol = max(viol, float(np.max(z - o.ubx)), float(np.max(o.lbx - z)))
+        if viol > _FEAS_TOL:
+            return f"infeasible_point(max residual {viol:.2g})"
         return None
 
     def _fallback(self, x0, reference, warm_start, status, solve_time, iterations):

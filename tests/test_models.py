@@ -120,3 +120,15 @@ def test_bad_model_inputs():
         Bicycle(wheelbase=1)
     with pytest.raises(ValueError, match="u must have shape"):
         Bicycle().step(np.zeros(4), np.zeros(3))
+
+
+def test_models_pickle_with_their_constraints():
+    import pickle
+
+    b = Bicycle().with_region(Square())
+    c = pickle.loads(pickle.dumps(b))
+    x, u = np.array([0.2, 0.3, 0.4, 0.1]), np.array([0.5, -0.2])
+    np.testing.assert_array_equal(c.step(x, u), b.step(x, u))
+    np.testing.assert_array_equal(c.A_x, b.A_x)
+    assert c.state_labels == b.state_labels
+    np.testing.assert_array_equal(c.steady_state([0.1, 0.2], [0.3, 0.0])[0], [0.1, 0.2, 0.3, 0.0])

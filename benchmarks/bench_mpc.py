@@ -1,0 +1,132 @@
+"""Benchmark of the tracking-MPC backends (issue 5, target 1).
+
+The paper's problem (bicycle (7), unit square, N = 20, norm target cost,
+steady-state terminal set) is solved along one closed-loop sequence: robots start
+at the Section 6 positions and chase references that jump to new seeded random
+points of the square every ``hold`` steps (as centroids do in Algorithm 1).  The
+sequence (x0, r) is generated once with IPOPT; every backend then solves the
+same sequence, warm-started from its own previous solution.
+
+``python benchmarks/bench_mpc.py`` prints the figures as JSON.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import time
+
+import casadi as ca
+import numpy as np
+
+import mpcc
+
+PAPER_X0 = np.array([[0.05, 0.15, 0, 0], [0.1, 0.15, 0, 0], [0.25, 0.35, 0, 0], [0.3, 0.1, 0, 0]])
+
+
+class _Square:
+    def halfspaces(self):
+        return np.array([[1.0, 0], [-1, 0], [0, 1], [0, -1]]), np.array([1.0, 0, 1, 0])
+
+
+def unit_square():
+    """The paper's region (a ConvexPolygon when the geometry module is importable)."""
+    try:
+        return mpcc.ConvexPolygon.box(0.0, 0.0, 1.0, 1.0)
+    except Exception:  # geometry under construction: duck-typed stand-in
+        return _Square()
+
+
+def closed_loop_sequence(steps=60, hold=15, seed=0, horizon=20):
+    """IPOPT closed loop of the 4 paper robots; returns the problems and IPOPT's solutions."""
+    model = mpcc.Bicycle().with_region(unit_square())
+    mpc = mpcc.TrackingMPC(model, horizon=horizon, backend="ipopt")
+    rng = np.random.default_rng(seed)
+    problems = []
+    for i, x in enumerate(PAPER_X0):
+        x = x.copy()
+        prev = None
+        for k in range(steps):
+            if k % hold == 0:
+                r = rng.uniform(0.05, 0.95, 2)
+            problems.append((i, k, x.copy(), r.copy()))
+            prev = mpc.solve(x, r, warm_start=prev)
+            x = model.step(x, prev.u0)
+    return model, problems
+
+
+def solve_sequence(model, problems, backend, horizon=20, repeats=1):
+    """Solve the sequence warm-started; per-solve wall times (min over repeats) and solutions."""
+    mpc = mpcc.TrackingMPC(model, horizon=horizon, backend=backend)
+    best_times = None
+    for _ in range(repeats):
+        times, sols, prev = [], [], None
+        for i, k, x, r in problems:
+            if k == 0:
+                prev = None
+            t0 = time.perf_counter()
+            prev = mpc.solve(x, r, warm_start=prev)
+            times.append(time.perf_counter() - t0)
+            sols.append(prev)
+        times = np.array(times)
+        best_times = times if best_times is None else np.minimum(best_times, times)
+    return best_times, sols
+
+
+def run(steps=60, hold=15, seed=0, horizon=20, repeats=3):
+    """Median and p95 per-robot solve time of IPOPT and fatrop on the same sequence.
+
+    Parameters
+    ----------
+    steps : int
+        Closed-loop steps per robot.
+    hold : int
+        Steps between reference jumps.
+    seed : int
+        Seed of the reference sequence.
+    horizon : int
+    repeats : int
+        Each sequence is solved this many times; per-solve minimum is kept (noise).
+
+    Returns
+    -------
+    dict
+        ``ipopt_median_ms``, ``ipopt_p95_ms``, ``fatrop_median_ms``, ``fatrop_p95_ms``,
+        ``ratio_median`` (fatrop / ipopt), ``max_u0_difference``, ``max_x_pred_difference``,
+        failure counts, iteration medians, solver-only median times, machine info.
+    """
+    model, problems = closed_loop_sequence(steps, hold, seed, horizon)
+    warm = np.array([k > 0 for _, k, _, _ in problems])
+    out = {"problem": "bicycle (7), unit square, N=%d, norm target, steady-state terminal" % horizon,
+           "solves": int(len(problems)), "warm_solves": int(warm.sum())}
+    sols = {}
+    for backend in ("ipopt", "fatrop"):
+        times, sol = solve_sequence(model, problems, backend, horizon, repeats)
+        sols[backend] = sol
+        t = times[warm] * 1e3
+        out[f"{backend}_median_ms"] = float(np.median(t))
+        out[f"{backend}_p95_ms"] = float(np.percentile(t, 95))
+        out[f"{backend}_solver_median_ms"] = float(np.median([s.solve_time for s, w in zip(sol, warm) if w]) * 1e3)
+        out[f"{backend}_cold_median_ms"] = float(np.median(times[~warm]) * 1e3)
+        out[f"{backend}_median_iterations"] = float(np.median([s.iterations for s, w in zip(sol, warm) if w]))
+        out[f"{backend}_failures"] = int(sum(not s.success for s in sol))
+        out[f"{backend}_rescued_by_ipopt"] = int(sum("ipopt:" in s.status for s in sol))
+    out["ratio_median"] = out["fatrop_median_ms"] / out["ipopt_median_ms"]
+    out["max_u0_difference"] = float(max(np.max(np.abs(a.u0 - b.u0)) for a, b in zip(sols["ipopt"], sols["fatrop"])))
+    out["max_x_pred_difference"] = float(max(np.max(np.abs(a.x_pred - b.x_pred))
+                                             for a, b in zip(sols["ipopt"], sols["fatrop"])))
+    out["targets"] = {"fatrop_median_le_1ms": out["fatrop_median_ms"] <= 1.0,
+                      "ratio_le_0.35": out["ratio_median"] <= 0.35}
+    out["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
+                      "casadi": ca.__version__, "numpy": np.__version__,
+                      "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS")}
+    out["date"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+    return out
+
+
+if __name__ == "__main__":
+    fast = os.environ.get("MPCC_FAST") == "1"
+    json.dump(run(steps=20 if fast else 60, repeats=1 if fast else 3), sys.stdout, indent=2)
+    print()
