@@ -177,25 +177,41 @@ def plot_proposition1(report, ax=None, label=None, **scatter_kwargs):
     -------
     matplotlib Axes
     """
+    from matplotlib.ticker import NullFormatter
+
     dp = np.asarray(report.dist_p, dtype=float).ravel()
     dt = np.asarray(report.dist_T, dtype=float).ravel()
     ax = _axes(ax)
-    ok = (dp > 0) & (dt > 0)
-    bad = np.zeros(report.dist_p.shape, dtype=bool)
+    bad = np.zeros(np.shape(report.dist_p), dtype=bool)
     for k, i, cond in report.violations:
         if cond == 1:
             bad[k, i] = True
     bad = bad.ravel()
+    positive = np.concatenate([dp[dp > 0], dt[dt > 0]])
+    if positive.size == 0:
+        ax.text(0.5, 0.5, "all distances are zero", ha="center", va="center", transform=ax.transAxes)
+        return ax
+    # a zero distance (T_i(p) = c_i(p) exactly, e.g. Lloyd) has no place on a log axis:
+    # draw it on a floor a decade below the smallest positive distance
+    floor = 10.0 ** (np.floor(np.log10(positive.min())) - 1)
+    shown = dp > 0
+    zero = shown & (dt == 0)
+    ok = shown & (dt > 0)
     ax.scatter(dp[ok & ~bad], dt[ok & ~bad], s=8, label=label, **scatter_kwargs)
+    if zero.any():
+        ax.scatter(dp[zero], np.full(zero.sum(), floor), s=10, marker="v", color="tab:green",
+                   label=r"$T_i(p) = c_i(p)$ (drawn at the floor)")
     if (ok & bad).any():
         ax.scatter(dp[ok & bad], dt[ok & bad], s=12, color="tab:red", marker="x",
                    label="violates (1)" if label is None else f"{label}: violates (1)")
-    if ok.any():
-        lo = min(dp[ok].min(), dt[ok].min())
-        hi = max(dp[ok].max(), dt[ok].max())
-        ax.plot([lo, hi], [lo, hi], color="0.4", lw=0.8, ls="--")
-        ax.set_xscale("log")
-        ax.set_yscale("log")
+    lo, hi = floor, positive.max()
+    ax.plot([lo, hi], [lo, hi], color="0.4", lw=0.8, ls="--")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    for axis in (ax.xaxis, ax.yaxis):
+        axis.set_minor_formatter(NullFormatter())
+    if zero.any() or (ok & bad).any():
+        ax.legend(fontsize=7, loc="upper left")
     ax.set_xlabel(r"$\|p_i - c_i(p)\|$")
     ax.set_ylabel(r"$\|T_i(p) - c_i(p)\|$")
     return ax
