@@ -185,6 +185,41 @@ def plot_trajectories(result, ax=None, density=None):
     return ax
 
 
+def plot_demands(demands, limits, ax=None):
+    """Bar chart of what each motion demands, relative to the robot's limits.
+
+    Parameters
+    ----------
+    demands : dict of str -> dict
+        ``{"Lloyd (single integrators)": maxima, "MPCC": maxima, ...}`` with the
+        maxima of :meth:`mpcc.paper.BicycleDemands.maxima` /
+        :func:`mpcc.paper.applied_demands`.
+    limits : dict of str -> float
+        The bound of each quantity (e.g. :data:`mpcc.paper.BICYCLE_LIMITS`);
+        quantities without a bound are skipped.
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    ax = _new_axes(ax, figsize=(6.5, 3.5))
+    keys = [k for k in limits if all(k in d for d in demands.values())]
+    width = 0.8 / max(1, len(demands))
+    x = np.arange(len(keys))
+    for j, (name, d) in enumerate(demands.items()):
+        ratios = [d[k] / limits[k] for k in keys]
+        bars = ax.bar(x + (j - (len(demands) - 1) / 2) * width, ratios, width, label=name)
+        for b, r in zip(bars, ratios):
+            ax.annotate(f"{r:.2g}", (b.get_x() + b.get_width() / 2, b.get_height()),
+                        ha="center", va="bottom", fontsize=7)
+    ax.axhline(1.0, color=REFERENCE_COLOR, lw=1.2, ls="--", label="limit")
+    ax.set_xticks(x, [k.replace("_", " ") for k in keys])
+    ax.set_ylabel("largest demand / limit")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3, axis="y")
+    return ax
+
+
 def paper_figures(result, density=None):
     """The three figures of the paper as matplotlib Figures ``(fig1, fig2, fig3)``."""
     import matplotlib.pyplot as plt

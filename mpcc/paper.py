@@ -171,3 +171,115 @@ def reproduce_paper(iterations=PAPER_ITERATIONS, backend=None, max_solver_iterat
     result.metadata["experiment"] = "Carron & Zeilinger (2020), Section 6"
     result.metadata["optimal_positions"] = setup.optimal_positions.tolist()
     return result
+
+
+# ----------------------------------------------------------------------------
+# What plain Lloyd would demand of a bicycle
+# ----------------------------------------------------------------------------
+@dataclass
+class BicycleDemands:
+    """Inputs a bicycle (7) would need to follow a given position sequence exactly.
+
+    Each step k must move the robot by ``p(k+1) - p(k)`` in one sampling time,
+    which fixes the speed and, up to reversing, the heading; the heading change
+    between steps fixes the steering angle and its rate.  Of the two headings
+    (forward or reverse) the one closer to the previous heading is used, the
+    least demanding motion.  A step that needs a turn while standing still
+    (v = 0) cannot be done at all: its steering is reported as pi/2.
+    """
+
+    speed: np.ndarray
+    """(K, M) |v| = ||p(k+1) - p(k)|| / Ts."""
+    turn_rate: np.ndarray
+    """(K, M) |theta(k+1) - theta(k)| / Ts, heading change per second [rad/s]."""
+    steering: np.ndarray
+    """(K, M) |gamma| = atan(|dtheta| L / (Ts |v|)) needed to turn to the heading of step
+    k; by (7) that turn happens during step k-1 at its speed, so pi/2 (impossible) where
+    that speed is 0, e.g. at k = 0 when the first move is not along the initial heading."""
+    steering_rate: np.ndarray
+    """(K-1, M) |delta| = |gamma(k+1) - gamma(k)| / Ts (signed steering angles)."""
+
+    def maxima(self):
+        """Largest speed, turn rate, steering angle and steering rate over the run."""
+        return {"speed": float(self.speed.max(initial=0.0)),
+                "turn_rate": float(self.turn_rate.max(initial=0.0)),
+                "steering": float(self.steering.max(initial=0.0)),
+                "steering_rate": float(self.steering_rate.max(initial=0.0))}
+
+
+def bicycle_demands(positions, Ts=0.1, L=0.005, theta0=None):
+    """What following ``positions`` exactly would demand of the bicycle (7).
+
+    Parameters
+    ----------
+    positions : (K+1, M, 2) array_like
+        A position sequence, e.g. Lloyd iterates ``LloydResult.positions``
+        (single integrators that jump to their centroid in one step).
+    Ts, L : float
+        Sampling time and wheelbase of (7).
+    theta0 : (M,) array_like, optional
+        Initial headings (default 0, as in Section 6).
+
+    Returns
+    -------
+    BicycleDemands
+    """
+    p = np.asarray(positions, dtype=float)
+    if p.ndim != 3 or p.shape[2] != 2 or p.shape[0] < 2 or not np.all(np.isfinite(p)):
+        raise ValueError(f"positions must be a finite (K+1, M, 2) array with K >= 1, got {p.shape}")
+    if not (Ts > 0 and L > 0):
+        raise ValueError(f"Ts and L must be positive, got Ts={Ts!r}, L={L!r}")
+    K, M = p.shape[0] - 1, p.shape[1]
+    th = np.zeros(M) if theta0 is None else np.asarray(theta0, float).reshape(M)
+    step = np.diff(p, axis=0)
+    speed = np.linalg.norm(step, axis=2) / Ts
+    turn = np.zeros((K, M))
+    gamma = np.zeros((K, M))
+    for k in range(K):
+        moving = speed[k] > 0
+        heading = np.where(moving, np.arctan2(step[k, :, 1], step[k, :, 0]), th)
+        # forward or reverse, whichever needs the smaller turn
+        d_fwd = np.angle(np.exp(1j * (heading - th)))
+        d_rev = np.angle(np.exp(1j * (heading + np.pi - th)))
+        dth = np.where(np.abs(d_fwd) <= np.abs(d_rev), d_fwd, d_rev)
+        # this heading must already hold during step k: it was turned to during step k-1
+        # (for k = 0 from the initial heading), at the speed of that step
+        v_prev = speed[k - 1] if k > 0 else np.zeros(M)
+        turn[k] = np.abs(dth) / Ts
+        with np.errstate(divide="ignore", invalid="ignore"):
+            g = np.where(dth == 0, 0.0,
+                         np.where(v_prev > 0, np.arctan(dth * L / (Ts * np.maximum(v_prev, 1e-300))),
+                                  np.sign(dth) * np.pi / 2))
+        gamma[k] = g
+        th = th + dth
+    return BicycleDemands(speed=speed, turn_rate=turn, steering=np.abs(gamma),
+                          steering_rate=np.abs(np.diff(gamma, axis=0)) / Ts)
+
+
+def applied_demands(result, Ts=0.1):
+    """Largest speed, turn rate, steering angle and steering rate a bicycle run used.
+
+    Parameters
+    ----------
+    result : FleetResult
+        A run of bicycles (7): states ``(px, py, theta, gamma)``, inputs ``(v, delta)``.
+    Ts : float
+        Sampling time.
+
+    Returns
+    -------
+    dict
+        The keys of :meth:`BicycleDemands.maxima`, measured on the applied
+        states and inputs.
+    """
+    s, u = np.asarray(result.states), np.asarray(result.inputs)
+    if s.shape[-1] != 4 or u.shape[-1] != 2:
+        raise ValueError(f"expects bicycle states (.., 4) and inputs (.., 2), got {s.shape}, {u.shape}")
+    return {"speed": float(np.abs(u[..., 0]).max(initial=0.0)),
+            "turn_rate": float((np.abs(np.diff(s[..., 2], axis=0)) / Ts).max(initial=0.0)),
+            "steering": float(np.abs(s[..., 3]).max(initial=0.0)),
+            "steering_rate": float(np.abs(u[..., 1]).max(initial=0.0))}
+
+
+BICYCLE_LIMITS = {"speed": 1.0, "steering": math.pi / 2.1, "steering_rate": 1.0}
+"""Section 6's bounds |v| <= 1, |gamma| <= pi/2.1, |delta| <= 1 (turn rate: no bound of its own)."""
