@@ -123,7 +123,9 @@ def _centroids_from(positions, mom):
     total = mass.sum()
     if not total > 0:
         raise ValueError("the density has zero mass over the region: centroids are undefined")
-    empty = mass <= 1e-300 + 1e-14 * total
+    # only a cell with (numerically) no mass at all has no centroid; a small but
+    # resolved mass still gives an accurate one
+    empty = mass <= 1e-250 * total
     c = np.array(positions, dtype=float, copy=True)
     ok = ~empty
     c[ok] += mom.first[ok] / mass[ok, None]

@@ -11,10 +11,14 @@ Quadrature (:func:`triangle_quadrature`): each cell is split into a fan of
 triangles, every triangle larger than a quarter of the region diameter ``D`` is
 subdivided (midpoint split into four), and each triangle gets a collapsed
 Gauss–Legendre/Gauss–Jacobi product rule (exact for polynomials of degree
-``2n - 1``) whose order ``n`` grows with the triangle's size. Accuracy: for a
-Gaussian (or mixture) with every standard deviation >= 0.1 D, masses, first
-and second moments have relative error <= 1e-8 (tested against closed-form erf
-integrals; typically ~1e-12). Sharper densities are integrated less accurately.
+``2n - 1``) whose order ``n`` (2 to 12) grows with the triangle's size.
+
+Accuracy: for a Gaussian (or mixture) with every standard deviation >= 0.1 D,
+cell masses and second moments have relative error <= 1e-8, and first moments
+error <= 1e-8 x mass x cell diameter. Measured against erf closed forms over
+box-shaped cells (``tests/test_density.py``, ``benchmarks/bench_geometry.py``)
+the worst case is about 1e-12. Polynomial densities of degree <= 3 are
+integrated exactly. Sharper densities are integrated less accurately.
 """
 
 from __future__ import annotations
