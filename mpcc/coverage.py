@@ -180,6 +180,7 @@ def centroids(positions, region, density=None):
 
     Examples
     --------
+    >>> from mpcc import ConvexPolygon
     >>> Q = ConvexPolygon.box(0, 0, 1, 1)
     >>> centroids([[0.25, 0.5], [0.75, 0.5]], Q).tolist()
     [[0.25, 0.5], [0.75, 0.5]]
@@ -203,6 +204,7 @@ def coverage_cost(positions, region, density=None):
 
     Examples
     --------
+    >>> from mpcc import ConvexPolygon
     >>> Q = ConvexPolygon.box(0, 0, 1, 1)
     >>> round(coverage_cost([[.25, .25], [.75, .25], [.25, .75], [.75, .75]], Q) * 24, 12)
     1.0

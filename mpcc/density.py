@@ -75,8 +75,8 @@ class GaussianMixture:
     Examples
     --------
     >>> phi = GaussianMixture([[0.5, 0.5]], [[[0.01, 0], [0, 0.01]]])
-    >>> float(phi([[0.5, 0.5]])[0]) == 1 / (2 * np.pi * 0.01)
-    True
+    >>> round(float(phi([[0.5, 0.5]])[0]), 10)   # 1 / (2 pi 0.01)
+    15.9154943092
     """
 
     def __init__(self, means, covariances, weights=None):

@@ -97,6 +97,8 @@ class ConvexPolygon:
     __slots__ = ("_vertices", "_area", "_centroid", "_diameter", "_halfspaces")
 
     def __init__(self, vertices):
+        if isinstance(vertices, ConvexPolygon):
+            vertices = vertices.vertices
         v = _as_points(vertices, "vertices", "vertex")
         n = len(v)
         if n < 3:
@@ -112,7 +114,7 @@ class ConvexPolygon:
         area2 = float(np.sum(rel[:, 0] * np.roll(rel[:, 1], -1) - np.roll(rel[:, 0], -1) * rel[:, 1]))
         if abs(area2) <= _SHAPE_TOL:
             raise ValueError("the vertices are collinear (polygon has zero area)")
-        order = np.arange(n) if area2 > 0 else np.arange(n)[::-1]
+        order = np.arange(n) if area2 > 0 else np.r_[0, np.arange(n - 1, 0, -1)]   # keep vertex 0 first
         rel = rel[order]
         e_in = rel - np.roll(rel, 1, axis=0)       # edge arriving at each vertex
         e_out = np.roll(rel, -1, axis=0) - rel     # edge leaving it
