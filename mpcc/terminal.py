@@ -579,21 +579,52 @@ class _RemainderBound:
         # a third on the surface, a third uniform in volume, a third uniform in radius
         radii[third:2 * third] = rng.random(third) ** (1.0 / nx)
         radii[2 * third:] = rng.uniform(self._RHO_MIN, 1.0, samples - 2 * third)
-        self._Z = (dirs * radii[:, None]).T  # (nx, samples)
+        Z = dirs * radii[:, None]
+        # The ratios divide by x'Wx, so they peak where x'Wx is small against x'Px = alpha z'z: along the
+        # eigenvectors of T'WT with small eigenvalues (A_K close to singular). Random samples hit such
+        # a narrow peak rarely; seed those directions and their neighbourhood explicitly.
+        lam, E = np.linalg.eigh(T.T @ W @ T)
+        e_min = E[:, 0]
+        eig_pts = np.vstack([s * r * E.T for s in (1.0, -1.0) for r in (1.0, 0.5, 0.25)])
+        near = e_min + 0.05 * rng.standard_normal((max(samples // 10, 10), nx))
+        near /= np.linalg.norm(near, axis=1, keepdims=True)
+        near *= np.sign(rng.standard_normal((len(near), 1)))
+        near[len(near) // 2:] *= rng.random((len(near) - len(near) // 2, 1)) ** (1.0 / nx)
+        self._Z = np.vstack([Z, eig_pts, near]).T  # (nx, n_points)
+        self._fixed_starts = [e_min, -e_min]
 
     def _value(self, z, alpha):
         return np.asarray(self._eval(z, alpha)).reshape(3, -1)
 
-    def suprema(self, alpha, starts=2):
-        """(c1, c2, exact) estimated sups at level alpha."""
+    def _starts(self, values, starts):
+        """The best samples, skipping near-duplicates of directions already chosen (diverse local maxima)."""
+        chosen = []
+        for k in np.argsort(values)[::-1]:
+            z = self._Z[:, k] / np.linalg.norm(self._Z[:, k])
+            if all(abs(z @ c) < 0.95 for c in chosen):
+                chosen.append(z)
+                if len(chosen) == starts:
+                    break
+        return [self._Z[:, k] for k in np.argsort(values)[-1:]] + chosen[1:] + self._fixed_starts
+
+    def suprema(self, alpha, condition=None, starts=4):
+        """(c1, c2, exact) estimated sups at level alpha.
+
+        With ``condition`` given, only the sups that condition needs are refined by IPOPT (the
+        others keep their sampled value); bisection uses this, the final level gets all three.
+        """
         vals = self._value(self._Z, alpha)
+        refine = {"split": ("cross", "quad"), "exact": ("exact",), None: ("cross", "quad", "exact")}[condition]
         out = []
         for row, key in enumerate(("cross", "quad", "exact")):
             if not np.all(np.isfinite(vals[row])):
                 return (np.inf, np.inf, np.inf)  # f overflows on this ellipsoid: the level is not admissible
             best = float(np.max(vals[row]))
-            for k in np.argsort(vals[row])[-starts:]:
-                sol = self._solvers[key](x0=self._Z[:, k], p=alpha, lbg=self._RHO_MIN ** 2, ubg=1.0)
+            if key not in refine:
+                out.append(best)
+                continue
+            for z0 in self._starts(vals[row], starts):
+                sol = self._solvers[key](x0=z0, p=alpha, lbg=self._RHO_MIN ** 2, ubg=1.0)
                 zs = np.asarray(sol["x"]).ravel()
                 nz = np.linalg.norm(zs)
                 if not np.all(np.isfinite(zs)) or nz < self._RHO_MIN / 2:
@@ -616,13 +647,13 @@ def _bisect_alpha(bound, alpha_1, c, condition, rtol, max_halvings=80):
     """Largest alpha <= alpha_1 passing the step-4 condition (log bisection)."""
     if np.isfinite(alpha_1):
         hi = alpha_1
-        sups = bound.suprema(hi)
+        sups = bound.suprema(hi, condition)
         if _holds(sups, c, condition):
             return hi, sups, "input/state constraints"
     else:
         hi = 1.0
         for _ in range(30):  # up to 4^30 ~ 1e18
-            sups = bound.suprema(hi)
+            sups = bound.suprema(hi, condition)
             if not _holds(sups, c, condition):
                 break
             hi *= 4.0
@@ -632,7 +663,7 @@ def _bisect_alpha(bound, alpha_1, c, condition, rtol, max_halvings=80):
     lo = hi
     for _ in range(max_halvings):
         lo /= 4.0
-        lo_sups = bound.suprema(lo)
+        lo_sups = bound.suprema(lo, condition)
         if _holds(lo_sups, c, condition):
             break
         hi = lo
@@ -641,7 +672,7 @@ def _bisect_alpha(bound, alpha_1, c, condition, rtol, max_halvings=80):
                            f"(c = {c}); is f twice differentiable at the equilibrium?")
     while hi / lo > 1.0 + rtol:
         mid = np.sqrt(lo * hi)
-        s = bound.suprema(mid)
+        s = bound.suprema(mid, condition)
         if _holds(s, c, condition):
             lo, lo_sups = mid, s
         else:
@@ -778,7 +809,8 @@ def terminal_ingredients(f, x_eq, u_eq, Q, R, u_bounds=None, x_bounds=None, c=No
     cap = min(alpha_1, alpha_1_cf)
     if np.isfinite(cap) and abs(alpha_1 - alpha_1_cf) > 1e-6 * cap:
         raise RuntimeError(f"alpha_1 from the SDP ({alpha_1!r}) and the closed form ({alpha_1_cf!r}) disagree")
-    alpha, (c1, c2, ex), limited = _bisect_alpha(bound, cap, c, condition, rtol)
+    alpha, _, limited = _bisect_alpha(bound, cap, c, condition, rtol)
+    c1, c2, ex = bound.suprema(alpha) if np.isfinite(alpha) else (0.0, 0.0, 0.0)
 
     ti = TerminalIngredients(A=A, B=B, K=K, A_K=A_K, P=P, c=c, c_max=c_max, alpha_input=alpha_1,
                              alpha_input_closed_form=alpha_1_cf, alpha=float(alpha), c1=c1, c2=c2,

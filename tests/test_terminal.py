@@ -575,3 +575,45 @@ def test_docstring_example_runs():
 
     result = doctest.testmod(mpcc.terminal, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
+
+
+def _random_nonlinear_system(seed):
+    """Quadratic + sine remainder on a random linear part (3 states, 1-2 inputs)."""
+    rng = np.random.default_rng(seed)
+    n, m = 3, int(rng.integers(1, 3))
+    A = rng.normal(size=(n, n)) * 0.6
+    B = rng.normal(size=(n, m))
+    C = rng.normal(size=(n, n, n)) * rng.uniform(0.05, 1)
+    D = rng.normal(size=(n, n))
+
+    def f(x, u):
+        quad = ca.vertcat(*[ca.mtimes([x.T, ca.DM(C[i]), x]) for i in range(n)])
+        return ca.mtimes(ca.DM(A), x) + ca.mtimes(ca.DM(B), u) + quad + ca.mtimes(ca.DM(D), ca.sin(x) - x)
+
+    return f, n, m
+
+
+def _certificate_on_random_system(seed, condition, verify_samples):
+    f, n, m = _random_nonlinear_system(seed)
+    try:
+        ti = mpcc.terminal_ingredients(f, np.zeros(n), np.zeros(m), np.eye(n), np.eye(m),
+                                       u_bounds=(-np.ones(m), np.ones(m)), condition=condition,
+                                       verify_samples=verify_samples)
+    except mpcc.NotStabilizableError:
+        return None  # a random (A, B) may be unstabilisable; that path is tested above
+    return ti.certificate
+
+
+@settings(max_examples=4, deadline=None)
+@given(st.integers(0, 2 ** 31 - 1), st.sampled_from(["split", "exact"]))
+def test_certificate_holds_on_random_nonlinear_systems(seed, condition):
+    cert = _certificate_on_random_system(seed, condition, 20000)
+    assert cert is None or cert.holds, cert.summary()
+
+
+@pytest.mark.parametrize("seed, condition", [(1, "split"), (1, "exact"), (11, "exact")])
+def test_near_singular_closed_loop_regressions(seed, condition):
+    """A_K close to singular makes the step-4 ratios peak sharply along the small eigenvectors of
+    P - Q*; before the sampler seeded those directions these sets failed at 1 in 50 000 samples."""
+    cert = _certificate_on_random_system(seed, condition, 50000)
+    assert cert is not None and cert.holds, cert.summary()
