@@ -21,7 +21,6 @@ import time
 import numpy as np
 import scipy
 from scipy.spatial import Delaunay
-from scipy.special import erf, erfc
 
 import mpcc
 from mpcc.coverage import _centroids_from, _moments
@@ -80,22 +79,6 @@ def _mixture_vs_uniform(m, repeats, rng):
             "target_ratio": 20.0}
 
 
-def _gauss_1d(a, b, mu, s, p):
-    """∫_a^b N(x; mu, s²) (x - p)^k dx, k = 0, 1, 2, in closed form."""
-    za, zb = (a - mu) / s, (b - mu) / s
-    pdf = lambda z: np.exp(-z * z / 2) / np.sqrt(2 * np.pi)  # noqa: E731
-    if za >= 0:
-        m0 = 0.5 * (erfc(za / np.sqrt(2)) - erfc(zb / np.sqrt(2)))
-    elif zb <= 0:
-        m0 = 0.5 * (erfc(-zb / np.sqrt(2)) - erfc(-za / np.sqrt(2)))
-    else:
-        m0 = 0.5 * (erf(zb / np.sqrt(2)) - erf(za / np.sqrt(2)))
-    m1 = s * (pdf(za) - pdf(zb))
-    m2 = s * s * (m0 + za * pdf(za) - zb * pdf(zb))
-    d = mu - p
-    return m0, m1 + d * m0, m2 + 2 * d * m1 + d * d * m0
-
-
 def _quadrature_accuracy():
     """Worst relative error of masses and second moments, and of first moments relative to
     mass x cell diameter, for Gaussians with sigma = 0.1 D .. 0.7 D over box-shaped cells."""
@@ -110,11 +93,7 @@ def _quadrature_accuracy():
         for p in layouts:
             mom = mpcc.cell_moments(p, UNIT, gm)
             for i, cell in enumerate(mpcc.voronoi_cells(p, UNIT)):
-                x0, y0, x1, y1 = cell.bounds
-                ax, ay = _gauss_1d(x0, x1, mx, sx, p[i][0]), _gauss_1d(y0, y1, my, sy, p[i][1])
-                mass = ax[0] * ay[0]
-                first = np.array([ax[1] * ay[0], ax[0] * ay[1]])
-                second = ax[2] * ay[0] + ax[0] * ay[2]
+                mass, first, second = gm.box_moments(cell.bounds, p[i])
                 worst = max(worst, abs(mom.mass[i] - mass) / mass, abs(mom.second[i] - second) / second,
                             float(np.abs(mom.first[i] - first).max()) / (mass * cell.diameter))
     return {"max_relative_error": worst, "target": 1e-8, "sigma_min_over_diameter": 0.1}

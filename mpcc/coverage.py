@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .density import UniformDensity, evaluate_density, triangle_quadrature
-from .geometry import _check_positions, _diagram
+from .geometry import _check_int, _check_positions, _check_tol, _diagram
 
 __all__ = ["CellMoments", "Partition", "LloydResult", "cell_moments", "cell_masses", "centroids",
            "coverage_cost", "partition", "lloyd"]
@@ -114,6 +114,8 @@ def _moments(dg, density):
         mass, first, second = _uniform_moments(dg, density.value)
     else:
         mass, first, second = _quadrature_moments(dg, density)
+    if not mass.sum() > 0:
+        raise ValueError("the density has zero mass over the region: centroids and cost are undefined")
     s = dg.scale
     return CellMoments(mass * s ** 2, first * s ** 3, second * s ** 4)
 
@@ -121,8 +123,6 @@ def _moments(dg, density):
 def _centroids_from(positions, mom):
     mass = mom.mass
     total = mass.sum()
-    if not total > 0:
-        raise ValueError("the density has zero mass over the region: centroids are undefined")
     # only a cell with (numerically) no mass at all has no centroid; a small but
     # resolved mass still gives an accurate one
     empty = mass <= 1e-250 * total
@@ -134,6 +134,13 @@ def _centroids_from(positions, mom):
         warnings.warn(f"cells of robots {idx.tolist()} have zero mass; those robots keep their "
                       f"positions as centroids", RuntimeWarning, stacklevel=3)
     return c
+
+
+def _centroids_and_cost(positions, region, density, check=True):
+    """(M, 2) centroids and the cost H from one diagram."""
+    dg = _diagram(positions, region, check=check)
+    mom = _moments(dg, density)
+    return _centroids_from(dg.positions, mom), float(mom.second.sum())
 
 
 def cell_moments(positions, region, density=None):
@@ -185,8 +192,7 @@ def centroids(positions, region, density=None):
     >>> centroids([[0.25, 0.5], [0.75, 0.5]], Q).tolist()
     [[0.25, 0.5], [0.75, 0.5]]
     """
-    dg = _diagram(positions, region)
-    return _centroids_from(dg.positions, _moments(dg, density))
+    return _centroids_and_cost(positions, region, density)[0]
 
 
 def coverage_cost(positions, region, density=None):
@@ -209,10 +215,7 @@ def coverage_cost(positions, region, density=None):
     >>> round(coverage_cost([[.25, .25], [.75, .25], [.25, .75], [.75, .75]], Q) * 24, 12)
     1.0
     """
-    total = cell_moments(positions, region, density)
-    if density is not None and not total.mass.sum() > 0:
-        raise ValueError("the density has zero mass over the region")
-    return float(total.second.sum())
+    return float(cell_moments(positions, region, density).second.sum())
 
 
 def partition(positions, region, density=None):
@@ -254,21 +257,16 @@ def lloyd(positions, region, density=None, iterations=100, tol=1e-10):
     -------
     LloydResult
     """
-    if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 0:
-        raise ValueError(f"iterations must be a non-negative integer, got {iterations!r}")
-    tol = float(tol)
-    if not (np.isfinite(tol) and tol >= 0):
-        raise ValueError(f"tol must be finite and >= 0, got {tol}")
+    iterations = _check_int(iterations, "iterations", 0)
+    tol = _check_tol(tol)
     p = _check_positions(positions, region)
     path, costs = [p], []
     converged = False
-    for _ in range(int(iterations) + 1):
-        dg = _diagram(path[-1], region, check=False)
-        mom = _moments(dg, density)
-        costs.append(float(mom.second.sum()))
-        if len(path) == int(iterations) + 1 or converged:
+    for _ in range(iterations + 1):
+        c, cost = _centroids_and_cost(path[-1], region, density, check=False)
+        costs.append(cost)
+        if len(path) == iterations + 1 or converged:
             break
-        c = _centroids_from(path[-1], mom)
         step = float(np.max(np.linalg.norm(c - path[-1], axis=1)))
         path.append(c)
         converged = step <= tol * region.diameter

@@ -26,7 +26,7 @@ from __future__ import annotations
 from functools import lru_cache
 
 import numpy as np
-from scipy.special import roots_jacobi
+from scipy.special import erf, erfc, roots_jacobi
 
 __all__ = ["GaussianMixture", "UniformDensity", "evaluate_density", "triangle_quadrature"]
 
@@ -145,6 +145,46 @@ class GaussianMixture:
             out += c * np.exp(-0.5 * (prec[0, 0] * dx * dx + 2 * prec[0, 1] * dx * dy + prec[1, 1] * dy * dy))
         return out
 
+    def box_moments(self, box, about):
+        """Closed-form moments of Φ over an axis-aligned box (erf), for diagonal covariances.
+
+        An exact reference for the quadrature, and exact integrals when the
+        cells are boxes.
+
+        Parameters
+        ----------
+        box : tuple
+            ``(xmin, ymin, xmax, ymax)``.
+        about : (2,) array_like
+            The point p the moments are taken about.
+
+        Returns
+        -------
+        mass : float
+            ``∫_box Φ``.
+        first : (2,) ndarray
+            ``∫_box (q - p) Φ(q) dq``.
+        second : float
+            ``∫_box ||q - p||² Φ(q) dq``.
+
+        Raises
+        ------
+        ValueError
+            If a component's covariance is not diagonal.
+        """
+        x0, y0, x1, y1 = (float(v) for v in box)
+        px, py = (float(v) for v in about)
+        mass, first, second = 0.0, np.zeros(2), 0.0
+        for j, (mu, cov, w) in enumerate(zip(self.means, self.covariances, self.weights)):
+            if cov[0, 1] != 0:
+                raise ValueError(f"box_moments needs diagonal covariances; covariance {j} is not")
+            mx = _normal_interval_moments(x0, x1, mu[0], np.sqrt(cov[0, 0]), px)
+            my = _normal_interval_moments(y0, y1, mu[1], np.sqrt(cov[1, 1]), py)
+            mass += w * mx[0] * my[0]
+            first += w * np.array([mx[1] * my[0], mx[0] * my[1]])
+            second += w * (mx[2] * my[0] + mx[0] * my[2])
+        return mass, first, second
+
     @property
     def min_std(self):
         """float: the smallest standard deviation along any axis of any component."""
@@ -152,6 +192,27 @@ class GaussianMixture:
 
     def __repr__(self):
         return f"GaussianMixture(k={len(self.means)})"
+
+
+def _normal_interval_moments(a, b, mu, s, p):
+    """``∫_a^b N(x; mu, s²) (x - p)^k dx`` for k = 0, 1, 2, in closed form.
+
+    The mass is taken through erfc on the side of the tail, so an interval far
+    in a tail keeps its relative accuracy.
+    """
+    za, zb = (a - mu) / s, (b - mu) / s
+    r2 = np.sqrt(2.0)
+    if za >= 0:
+        m0 = 0.5 * (erfc(za / r2) - erfc(zb / r2))
+    elif zb <= 0:
+        m0 = 0.5 * (erfc(-zb / r2) - erfc(-za / r2))
+    else:
+        m0 = 0.5 * (erf(zb / r2) - erf(za / r2))
+    pa, pb = np.exp(-za * za / 2) / np.sqrt(2 * np.pi), np.exp(-zb * zb / 2) / np.sqrt(2 * np.pi)
+    m1 = s * (pa - pb)                      # ∫ (x - mu) N
+    m2 = s * s * (m0 + za * pa - zb * pb)   # ∫ (x - mu)² N
+    d = mu - p
+    return m0, m1 + d * m0, m2 + 2 * d * m1 + d * d * m0
 
 
 def evaluate_density(density, points):

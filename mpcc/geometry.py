@@ -252,6 +252,21 @@ class ConvexPolygon:
         return f"ConvexPolygon({self._vertices.tolist()})"
 
 
+def _check_int(value, name, minimum):
+    """An integer >= minimum (bools rejected), else ValueError naming the argument."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
+
+
+def _check_tol(value, name="tol"):
+    """A finite float >= 0, else ValueError."""
+    v = float(value)
+    if not (np.isfinite(v) and v >= 0):
+        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    return v
+
+
 # --- positions --------------------------------------------------------------------------
 
 def _check_region(region):

@@ -24,8 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .coverage import _centroids_from, _moments
-from .geometry import _as_points, _check_positions, _check_region, _diagram
+from .coverage import _centroids_and_cost
+from .geometry import _as_points, _check_int, _check_positions, _check_region, _check_tol
 
 __all__ = ["Proposition1Report", "check_proposition1", "lloyd_map", "damped_lloyd_map",
            "speed_limited_map", "one_at_a_time_map"]
@@ -107,11 +107,8 @@ def check_proposition1(T, positions, region, density=None, iterations=50, tol=1e
     """
     if not callable(T):
         raise ValueError(f"T must be a callable map from (M, 2) positions to (M, 2), got {type(T).__name__}")
-    if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 1:
-        raise ValueError(f"iterations must be a positive integer, got {iterations!r}")
-    tol = float(tol)
-    if not (np.isfinite(tol) and tol >= 0):
-        raise ValueError(f"tol must be finite and >= 0, got {tol}")
+    iterations = _check_int(iterations, "iterations", 1)
+    tol = _check_tol(tol)
     p = _check_positions(positions, region)
     m = len(p)
     slack = tol * region.diameter
@@ -119,11 +116,9 @@ def check_proposition1(T, positions, region, density=None, iterations=50, tol=1e
     A, b = region.halfspaces()
     path, costs, d_T, d_p, violations = [p], [], [], [], []
     maps_in, converged, message = True, False, ""
-    for k in range(int(iterations)):
-        dg = _diagram(path[-1], region, check=False)
-        mom = _moments(dg, density)
-        costs.append(float(mom.second.sum()))
-        c = _centroids_from(path[-1], mom)
+    for k in range(iterations):
+        c, cost = _centroids_and_cost(path[-1], region, density, check=False)
+        costs.append(cost)
         q = _as_points(T(path[-1].copy()), f"T(p) at iteration {k}", "robot")
         if q.shape != (m, 2):
             raise ValueError(f"T(p) at iteration {k} has shape {q.shape}, expected ({m}, 2)")
@@ -145,13 +140,10 @@ def check_proposition1(T, positions, region, density=None, iterations=50, tol=1e
             converged = True
             message = f"p({k}) is centroidal"
             break
-    else:
-        dg = _diagram(path[-1], region, check=False)
-        mom = _moments(dg, density)
-        c = _centroids_from(path[-1], mom)
-        converged = bool(np.all(np.linalg.norm(path[-1] - c, axis=1) <= slack))
     if len(costs) < len(path):
-        costs.append(float(_moments(_diagram(path[-1], region, check=False), density).second.sum()))
+        c, cost = _centroids_and_cost(path[-1], region, density, check=False)
+        costs.append(cost)
+        converged = converged or bool(np.all(np.linalg.norm(path[-1] - c, axis=1) <= slack))
     return Proposition1Report(holds=maps_in and not violations, violations=violations,
                               dist_T=np.array(d_T), dist_p=np.array(d_p), positions=np.array(path),
                               costs=np.array(costs), converged=converged, maps_into_region=maps_in,
@@ -162,8 +154,7 @@ def _centroid_fn(region, density):
     _check_region(region)
 
     def c(p):
-        dg = _diagram(p, region)
-        return _centroids_from(dg.positions, _moments(dg, density))
+        return _centroids_and_cost(p, region, density)[0]
     return c
 
 
@@ -258,10 +249,9 @@ def one_at_a_time_map(region, density=None, start=0):
     -------
     callable
     """
-    if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or start < 0:
-        raise ValueError(f"start must be a non-negative integer, got {start!r}")
+    start = _check_int(start, "start", 0)
     c = _centroid_fn(region, density)
-    state = {"k": int(start)}
+    state = {"k": start}
 
     def T(p):
         p = np.array(p, dtype=float)

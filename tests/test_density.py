@@ -2,29 +2,12 @@
 
 import numpy as np
 import pytest
-from scipy.special import erf, erfc
+from scipy.special import erf
 
 from mpcc import ConvexPolygon, GaussianMixture, cell_moments, centroids, coverage_cost, voronoi_cells
 from mpcc.density import _reference_rule
 
 UNIT = ConvexPolygon.box(0, 0, 1, 1)
-
-
-def _box_moments_1d(a, b, mu, s, p):
-    """∫_a^b N(x; mu, s²) (x - p)^k dx for k = 0, 1, 2 in closed form (erf)."""
-    za, zb = (a - mu) / s, (b - mu) / s
-    pdf = lambda z: np.exp(-z * z / 2) / np.sqrt(2 * np.pi)  # noqa: E731
-    # the mass through erfc on the side of the tail, so a far-tail interval loses no digits
-    if za >= 0:
-        m0 = 0.5 * (erfc(za / np.sqrt(2)) - erfc(zb / np.sqrt(2)))
-    elif zb <= 0:
-        m0 = 0.5 * (erfc(-zb / np.sqrt(2)) - erfc(-za / np.sqrt(2)))
-    else:
-        m0 = 0.5 * (erf(zb / np.sqrt(2)) - erf(za / np.sqrt(2)))
-    m1 = s * (pdf(za) - pdf(zb))
-    m2 = s * s * (m0 + za * pdf(za) - zb * pdf(zb))
-    d = mu - p
-    return m0, m1 + d * m0, m2 + 2 * d * m1 + d * d * m0
 
 
 @pytest.mark.parametrize("n", [2, 4, 7, 11])
@@ -52,12 +35,7 @@ def test_gaussian_moments_match_erf_closed_form_to_1e8(sx, sy, mx, my, positions
     gm = GaussianMixture([[mx, my]], [[[sx * sx, 0], [0, sy * sy]]])
     mom = cell_moments(positions, UNIT, gm)
     for i, cell in enumerate(voronoi_cells(positions, UNIT)):
-        x0, y0, x1, y1 = cell.bounds     # every cell here is a box
-        p = positions[i]
-        ax, ay = _box_moments_1d(x0, x1, mx, sx, p[0]), _box_moments_1d(y0, y1, my, sy, p[1])
-        mass = ax[0] * ay[0]
-        first = np.array([ax[1] * ay[0], ax[0] * ay[1]])
-        second = ax[2] * ay[0] + ax[0] * ay[2]
+        mass, first, second = gm.box_moments(cell.bounds, positions[i])   # every cell here is a box
         assert mom.mass[i] == pytest.approx(mass, rel=1e-8)
         np.testing.assert_allclose(mom.first[i], first, rtol=0, atol=1e-8 * mass * cell.diameter)
         assert mom.second[i] == pytest.approx(second, rel=1e-8)
@@ -135,3 +113,22 @@ def test_mixture_rejects_bad_points():
     gm = GaussianMixture([[0, 0]], [np.eye(2)])
     with pytest.raises(ValueError, match="shape"):
         gm(np.zeros((3, 3)))
+
+
+def test_box_moments_closed_form_against_one_dimensional_quadrature():
+    from scipy.integrate import quad
+    gm = GaussianMixture([[0.2, -0.1]], [np.diag([0.3 ** 2, 0.2 ** 2])])
+    mass, first, second = gm.box_moments((0.0, 0.0, 1.0, 0.5), [0.4, 0.1])
+    nx = lambda x: np.exp(-0.5 * ((x - 0.2) / 0.3) ** 2) / (0.3 * np.sqrt(2 * np.pi))   # noqa: E731
+    ny = lambda y: np.exp(-0.5 * ((y + 0.1) / 0.2) ** 2) / (0.2 * np.sqrt(2 * np.pi))   # noqa: E731
+    mx = [quad(lambda x: nx(x) * (x - 0.4) ** k, 0, 1, epsabs=0, epsrel=1e-13)[0] for k in range(3)]
+    my = [quad(lambda y: ny(y) * (y - 0.1) ** k, 0, 0.5, epsabs=0, epsrel=1e-13)[0] for k in range(3)]
+    assert mass == pytest.approx(mx[0] * my[0], rel=1e-13)
+    np.testing.assert_allclose(first, [mx[1] * my[0], mx[0] * my[1]], rtol=1e-12)
+    assert second == pytest.approx(mx[2] * my[0] + mx[0] * my[2], rel=1e-12)
+    # far tail keeps its digits: compare with the tail formula through erfc directly
+    from scipy.special import erfc
+    tail = GaussianMixture([[0, 0]], [np.eye(2)]).box_moments((8, -50, 9, 50), [0, 0])[0]
+    assert tail == pytest.approx(0.5 * (erfc(8 / np.sqrt(2)) - erfc(9 / np.sqrt(2))), rel=1e-14)
+    with pytest.raises(ValueError, match="diagonal"):
+        GaussianMixture([[0, 0]], [[[1, 0.1], [0.1, 1]]]).box_moments((0, 0, 1, 1), [0, 0])
