@@ -518,7 +518,8 @@ def _diagram(positions, region, check=True):
     cc = _circumcentres(aug[simp])
     A, b = region.halfspaces()
     b_n = (b - A @ origin) / scale
-    cc_out = np.any(cc @ A.T > b_n, axis=1)
+    # written as 'not inside' so that a non-finite circumcentre (a sliver triangle) counts as outside
+    cc_out = ~np.all(cc @ A.T <= b_n, axis=1)
     boundary = np.zeros(len(aug), dtype=bool)
     boundary[simp[cc_out].ravel()] = True
     boundary[m:] = True

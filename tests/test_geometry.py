@@ -210,3 +210,20 @@ def test_large_fleet_tiles_and_matches_neighbour_clipping():
     p = rng.random((3000, 2))
     cells = voronoi_cells(p, UNIT)
     _check_tiling(p, UNIT, cells, rng, rel=1e-9)
+
+
+def test_fast_path_agrees_with_plain_clipping_on_two_thousand_robots():
+    from mpcc.coverage import _centroids_from, _moments
+    from mpcc.geometry import _diagram, _diagram_by_clipping
+
+    rng = np.random.default_rng(21)
+    region = ConvexPolygon([[0, 0], [3, -0.5], [4, 2], [1, 3]])
+    p = random_points_in(rng, region.vertices, 2000)
+    fast = _diagram(p, region)
+    assert fast.interior.sum() > 1000          # most cells come from the triangulation
+    o, s = region.centroid, region.diameter
+    ref = _diagram_by_clipping(p, (p - o) / s, o, s, [tuple(v) for v in ((region.vertices - o) / s).tolist()])
+    mf, mr = _moments(fast, None), _moments(ref, None)
+    np.testing.assert_allclose(mf.mass, mr.mass, rtol=1e-11, atol=1e-15 * region.area)
+    np.testing.assert_allclose(_centroids_from(p, mf), _centroids_from(p, mr), rtol=0, atol=1e-12 * s)
+    np.testing.assert_allclose(mf.second, mr.second, rtol=1e-10, atol=1e-18)
