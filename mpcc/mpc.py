@@ -23,7 +23,7 @@ import numpy as np
 from ._ocp import build_stage_ocp
 from .models import Model
 
-__all__ = ["TrackingMPC", "MPCSolution"]
+__all__ = ["TrackingMPC", "MPCSolution", "ClosedLoop", "closed_loop"]
 
 TERMINALS = ("steady-state", "ellipsoid", "none")
 TARGET_COSTS = ("norm", "quadratic")
@@ -222,6 +222,7 @@ class TrackingMPC:
         self.solver_options = dict(solver_options or {})
         self.ocp = build_stage_ocp(model, self.horizon, self.Q, self.R, target_weight, target_cost,
                                    terminal, ingredients, norm_epsilon)
+        self._perm_g, self._perm_x = self._dual_shift_maps()
         self._cost_fn = ca.Function("J", [self.ocp.nlp["x"], self.ocp.nlp["p"]], [self.ocp.nlp["f"]])
         # IPOPT is always built: it is the reference backend and rescues a failed fatrop solve
         self._solvers = {"ipopt": self._make_solver("ipopt")}
@@ -246,7 +247,7 @@ class TrackingMPC:
             opts = {"structure_detection": "auto", "equality": self.ocp.equality,
                     "print_time": False, "expand": True,
                     "fatrop": {"print_level": 0, "max_iter": cap or 300,
-                               "tol": 1e-9, "mu_init": 1e-2}}
+                               "tol": 1e-9, "mu_init": 1e-3}}
         prefix = backend + "."
         for key, val in self.solver_options.items():
             if backend == "fatrop" and key.startswith(prefix):
@@ -305,23 +306,23 @@ class TrackingMPC:
         xs = np.vstack([sol.x_pred[1:], m.step(x_last, u_last)])
         return xs, us, sol.w
 
-    def _shift_duals(self, lam_g, lam_x):
-        """Shift multipliers by one stage where stages have identical layout."""
-        stages = self.ocp.g_stage
-        lam_g = lam_g.copy()
-        lam_x = lam_x.copy()
-        N = self.horizon
-        # stages 1..N-1 share one layout (dynamics + path rows)
+    def _dual_shift_maps(self):
+        """Index maps moving multipliers one stage ahead (stages 1..N-1 share one layout)."""
+        o, N = self.ocp, self.horizon
+        perm_g = np.arange(o.lbg.size)
+        perm_x = np.arange(o.lbx.size)
         for k in range(1, N - 1):
-            a, b = stages[k]
-            c, d = stages[k + 1]
+            a, b = o.g_stage[k]
+            c, d = o.g_stage[k + 1]
             if b - a == d - c:
-                lam_g[a:b] = lam_g[c:d]
-        o = self.ocp
-        for k in range(1, N - 1):
-            lam_x[o.idx_x[k]] = lam_x[o.idx_x[k + 1]]
-            lam_x[o.idx_u[k]] = lam_x[o.idx_u[k + 1]]
-        return lam_g, lam_x
+                perm_g[a:b] = np.arange(c, d)
+            perm_x[o.idx_x[k]] = o.idx_x[k + 1]
+            perm_x[o.idx_u[k]] = o.idx_u[k + 1]
+        return perm_g, perm_x
+
+    def _shift_duals(self, lam_g, lam_x):
+        """Shift multipliers by one stage, like the primal plan."""
+        return lam_g[self._perm_g], lam_x[self._perm_x]
 
     def _validate(self, x0, reference):
         m = self.model
@@ -490,3 +491,84 @@ class TrackingMPC:
     def __repr__(self):
         return (f"TrackingMPC(model={self.model.name!r}, horizon={self.horizon}, backend={self.backend!r}, "
                 f"terminal={self.terminal!r}, target_cost={self.target_cost!r})")
+
+
+@dataclass
+class ClosedLoop:
+    """One robot under :class:`TrackingMPC`, the applied trajectory and every solve.
+
+    Attributes
+    ----------
+    states : (K+1, nx) ndarray
+        Applied states, ``states[k+1] = model.step(states[k], inputs[k])`` exactly.
+    inputs : (K, nu) ndarray
+    solutions : list of MPCSolution
+        One per step (predictions, r_bar, status, timing).
+    reference : (p,) ndarray
+    """
+
+    states: np.ndarray
+    inputs: np.ndarray
+    solutions: list
+    reference: np.ndarray
+
+    @property
+    def distances(self):
+        """(K+1,) distance of the position to the reference."""
+        return np.linalg.norm(self.states[:, :self.reference.size] - self.reference, axis=1)
+
+    def steps_to_reach(self, tol=1e-3):
+        """First k with distance < tol from then on, or None."""
+        far = np.flatnonzero(self.distances >= tol)
+        k = 0 if far.size == 0 else int(far[-1]) + 1
+        return k if k < len(self.distances) else None
+
+    @property
+    def solve_times(self):
+        """(K,) solver wall times [s]."""
+        return np.array([s.solve_time for s in self.solutions])
+
+    @property
+    def success(self):
+        """(K,) bool."""
+        return np.array([s.success for s in self.solutions])
+
+    def margins(self, model):
+        """Smallest constraint slack per step: ``(state (K+1,), input (K,))``, min_j b_j - a_j'z."""
+        xs = np.min(model.b_x - self.states @ model.A_x.T, axis=1) if model.A_x.shape[0] else \
+            np.full(len(self.states), np.inf)
+        us = np.min(model.b_u - self.inputs @ model.A_u.T, axis=1) if model.A_u.shape[0] else \
+            np.full(len(self.inputs), np.inf)
+        return xs, us
+
+
+def closed_loop(mpc, x0, reference, steps):
+    """Run ``steps`` receding-horizon steps of ``mpc`` from ``x0`` towards ``reference``.
+
+    Each solve is warm-started from the previous one, the first input is applied
+    with ``model.step`` (never clipped).
+
+    Parameters
+    ----------
+    mpc : TrackingMPC
+    x0 : (nx,) array_like
+    reference : (p,) array_like
+    steps : int
+
+    Returns
+    -------
+    ClosedLoop
+    """
+    if not isinstance(mpc, TrackingMPC):
+        raise ValueError("mpc must be a TrackingMPC")
+    if isinstance(steps, bool) or int(steps) != steps or steps < 1:
+        raise ValueError(f"steps must be a positive integer, got {steps!r}")
+    model = mpc.model
+    x0, reference = mpc._validate(x0, reference)
+    states, inputs, sols, sol = [x0], [], [], None
+    for _ in range(int(steps)):
+        sol = mpc.solve(states[-1], reference, warm_start=sol)
+        sols.append(sol)
+        inputs.append(sol.u0)
+        states.append(model.step(states[-1], sol.u0))
+    return ClosedLoop(np.array(states), np.array(inputs), sols, reference)

@@ -1,0 +1,45 @@
+"""The tuning panel and plots of notebook 04: build, update, never raise on bad settings."""
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from mpcc import Bicycle, ConvexPolygon, TrackingMPC  # noqa: E402
+from mpcc.mpc import ClosedLoop, closed_loop  # noqa: E402
+from mpcc.widgets_mpc import MPCTuningPanel, plot_closed_loop, plot_margins, plot_solve_times  # noqa: E402
+
+BIKE = Bicycle().with_region(ConvexPolygon.box(0, 0, 1, 1))
+
+
+def test_panel_updates_and_reports_bad_values():
+    panel = MPCTuningPanel(BIKE, [0.1, 0.15, 0, 0], [0.3, 0.2], steps=6)
+    res = panel.update()
+    assert isinstance(res, ClosedLoop) and "6/6 solves succeeded" in panel.message.value
+    for bad in ("abc", "0.5", "nan, 0.5", "0.1, 0.2, 0.3", ""):
+        panel.reference.value = bad
+        assert panel.update() is None
+        assert "Invalid setting" in panel.message.value
+    panel.reference.value = "0.3, 0.2"
+    panel.horizon.value = panel.horizon.min
+    panel.target_weight.value = panel.target_weight.min
+    panel.backend.value = "fatrop"
+    panel.target_cost.value = "quadratic"
+    panel.terminal.value = "none"
+    assert panel.update() is not None
+
+
+def test_closed_loop_helper_and_plots():
+    run = closed_loop(TrackingMPC(BIKE, horizon=8), [0.2, 0.2, 0, 0], [0.4, 0.3], 5)
+    assert run.states.shape == (6, 4) and run.inputs.shape == (5, 2) and len(run.solutions) == 5
+    np.testing.assert_array_equal(run.states, BIKE.simulate(run.states[0], run.inputs))
+    xs, us = run.margins(BIKE)
+    assert xs.shape == (6,) and us.shape == (5,) and xs.min() >= 0 and us.min() >= 0
+    for ax in (plot_closed_loop(run, BIKE), plot_margins(run, BIKE), plot_solve_times({"ipopt": run})):
+        assert hasattr(ax, "plot")
+    with pytest.raises(ValueError, match="steps must be a positive integer"):
+        closed_loop(TrackingMPC(BIKE, horizon=3), [0.2, 0.2, 0, 0], [0.4, 0.3], 0)
+    with pytest.raises(ValueError, match="ClosedLoop"):
+        plot_closed_loop("run", BIKE)
