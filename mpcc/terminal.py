@@ -39,8 +39,11 @@ The split (sufficient) condition the paper intended, used by default
     c1(alpha) = sup_{0 < x'Px <= alpha}  -x'A_K'P Phi(x) / x'W x   (cross term),
     c2(alpha) = sup_{0 < x'Px <= alpha}   Phi(x)'P Phi(x) / x'W x  (quadratic term),
 
-(D) holds on the ellipsoid whenever ``2 c1(alpha) + c2(alpha) <= c``: adding
-``2 x (cross term bound) + (quadratic term bound)`` gives exactly the iff condition.
+(D) holds on the ellipsoid whenever ``2 c1(alpha) + c2(alpha) <= c``: twice the
+cross-term bound plus the quadratic-term bound is the left side of the iff condition.
+(The paper normalises by ``||x||_P^2``; the slack that (6) provides is ``c x'(P - Q*)x``,
+so normalising by ``x'(P - Q*)x`` is the direct, tighter form: with ``||x||_P^2`` one would
+need the extra factor ``mu = lambda_min(P^-1 (P - Q*))``.)
 Both suprema are non-decreasing in alpha (the ellipsoids are nested) and tend to
 0 as alpha -> 0 (``Phi`` is of second order), so a bisection on alpha finds the
 largest admissible level. ``condition="exact"`` bisects on the iff condition
@@ -49,8 +52,9 @@ itself, ``sup (-2 x'A_K'P Phi + Phi'P Phi) / x'W x <= c``, which gives a larger 
 the cost bound of Lemma 4(2c); alpha <= alpha_1 gives input and state feasibility.
 
 The suprema are estimated, for each candidate alpha, by dense sampling of the
-ellipsoid (surface and interior, fixed seed) followed by a local maximisation with
-CasADi/IPOPT started from the worst samples. This is a numerical estimate, not a
+ellipsoid (surface and interior, fixed seed; plus the directions where ``x'(P - Q*)x``
+is smallest relative to ``x'Px``, where the ratios peak) followed by a local
+maximisation with CasADi/IPOPT started from the worst, mutually distinct samples. This is a numerical estimate, not a
 proof; :func:`verify_terminal_set` re-checks (D), invariance and feasibility on
 fresh samples of the final ellipsoid.
 """
