@@ -106,10 +106,10 @@ class ConvexPolygon:
         scale = float(np.max(np.ptp(v, axis=0)))
         if scale == 0.0:
             raise ValueError("all vertices coincide (degenerate polygon)")
-        d = np.linalg.norm(v[:, None, :] - v[None, :, :], axis=2)
-        i, j = np.nonzero(np.triu(d <= _SHAPE_TOL * scale, 1))
-        if len(i):
-            raise ValueError(f"vertex {int(j[0])} repeats vertex {int(i[0])}: {v[i[0]].tolist()}")
+        pairs = cKDTree(v).query_pairs(_SHAPE_TOL * scale, output_type="ndarray")
+        if len(pairs):
+            i, j = sorted(pairs[np.lexsort(pairs.T[::-1])][0])
+            raise ValueError(f"vertex {int(j)} repeats vertex {int(i)}: {v[i].tolist()}")
         rel = (v - v.mean(axis=0)) / scale
         area2 = float(np.sum(rel[:, 0] * np.roll(rel[:, 1], -1) - np.roll(rel[:, 0], -1) * rel[:, 1]))
         if abs(area2) <= _SHAPE_TOL:
@@ -199,7 +199,7 @@ class ConvexPolygon:
         """float: the largest distance between two vertices."""
         if self._diameter is None:
             v = self._vertices
-            self._diameter = float(np.max(np.linalg.norm(v[:, None] - v[None], axis=2))) if len(v) else 0.0
+            self._diameter = _convex_diameter(v)
         return self._diameter
 
     @property
@@ -265,6 +265,31 @@ def _check_tol(value, name="tol"):
     if not (np.isfinite(v) and v >= 0):
         raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
     return v
+
+
+def _convex_diameter(v):
+    """Largest vertex distance of a CCW convex polygon.
+
+    Pairwise for small polygons; otherwise rotating calipers in vectorised
+    form: the diameter is attained at an antipodal pair, i.e. an endpoint of
+    some edge and the vertex supporting the opposite direction of that edge's
+    outward normal (found by binary search on the sorted normal angles).
+    """
+    n = len(v)
+    if n < 2:
+        return 0.0
+    if n <= 64:
+        return float(np.max(np.linalg.norm(v[:, None] - v[None], axis=2)))
+    e = np.roll(v, -1, axis=0) - v
+    phi = np.unwrap(np.arctan2(e[:, 1], e[:, 0])) - np.pi / 2     # outward normal angle of edge k
+    ext = np.concatenate([phi, phi + 2 * np.pi])
+    k = np.searchsorted(ext, phi + np.pi) % n                      # vertex supporting -normal
+    i = np.arange(n)
+    best = 0.0
+    for a in (i, (i + 1) % n):
+        for b in ((k - 1) % n, k, (k + 1) % n):
+            best = max(best, float(np.max(np.linalg.norm(v[a] - v[b], axis=1))))
+    return best
 
 
 # --- positions --------------------------------------------------------------------------

@@ -227,3 +227,19 @@ def test_fast_path_agrees_with_plain_clipping_on_two_thousand_robots():
     np.testing.assert_allclose(mf.mass, mr.mass, rtol=1e-11, atol=1e-15 * region.area)
     np.testing.assert_allclose(_centroids_from(p, mf), _centroids_from(p, mr), rtol=0, atol=1e-12 * s)
     np.testing.assert_allclose(mf.second, mr.second, rtol=1e-10, atol=1e-18)
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(65, 400), stretch=st.floats(0.01, 100))
+def test_diameter_of_large_polygons_matches_pairwise(seed, n, stretch):
+    from scipy.spatial import ConvexHull
+
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.random(n)) * 2 * np.pi
+    pts = np.column_stack([np.cos(t) * stretch, np.sin(t)]) * rng.uniform(0.5, 1.0, (n, 1))
+    pts = pts[ConvexHull(pts).vertices]
+    if len(pts) <= 64:
+        pts = np.column_stack([np.cos(t) * stretch, np.sin(t)])
+    poly = ConvexPolygon(pts)
+    v = poly.vertices
+    assert poly.diameter == np.max(np.linalg.norm(v[:, None] - v[None], axis=2))

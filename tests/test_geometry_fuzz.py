@@ -115,3 +115,18 @@ def test_ten_thousand_collinear_robots():
     p = np.column_stack([x, 0.5 + 0 * x])
     cells = voronoi_cells(p, ConvexPolygon.box(0, 0, 1, 1))
     assert sum(c.area for c in cells) == pytest.approx(1.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("offset, size", [(1e6, 1.0), (1e6, 1e-3), (-1e6, 1e-6), (0.0, 1e-6), (0.0, 1e6)])
+def test_regions_far_from_the_origin(offset, size):
+    region = ConvexPolygon.box(offset, offset, offset + size, offset + size)
+    p = offset + size * np.random.default_rng(4).random((50, 2))
+    _assert_partition(p, region)
+
+
+def test_polygon_with_many_vertices():
+    t = np.linspace(0, 2 * np.pi, 5000, endpoint=False)
+    disc = ConvexPolygon(np.column_stack([np.cos(t), np.sin(t)]))
+    assert disc.area == pytest.approx(np.pi, rel=1e-6)
+    assert disc.diameter == pytest.approx(2.0, rel=1e-12)
+    _assert_partition(np.random.default_rng(5).random((30, 2)) - 0.5, disc)
