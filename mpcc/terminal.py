@@ -61,6 +61,7 @@ fresh samples of the final ellipsoid.
 
 from __future__ import annotations
 
+import numbers
 import warnings
 from dataclasses import dataclass, field
 
@@ -793,8 +794,10 @@ def terminal_ingredients(f, x_eq, u_eq, Q, R, u_bounds=None, x_bounds=None, c=No
     c_max = 1.0 - rho ** 2
     if c is None:
         c = 0.5 * c_max
-    elif not (isinstance(c, (int, float, np.floating, np.integer)) and np.isfinite(c) and 0.0 < c < c_max):
-        raise ValueError(f"c must lie in the admissible range (0, 1 - rho(A_K)^2) = (0, {c_max:.6g}), got {c!r}")
+    else:
+        is_real = isinstance(c, (numbers.Real, np.ndarray)) and not isinstance(c, bool) and np.ndim(c) == 0
+        if not (is_real and np.isfinite(c) and 0.0 < float(c) < c_max):
+            raise ValueError(f"c must lie in the admissible range (0, 1 - rho(A_K)^2) = (0, {c_max:.6g}), got {c!r}")
     c = float(c)
     P = _solve_eq6(A_K, Q_star, c)
     W = P - Q_star  # = A_K'PA_K / (1 - c)

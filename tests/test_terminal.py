@@ -359,6 +359,8 @@ def call(**overrides):
     (dict(c=0.9), "admissible range"),
     (dict(c=float("nan")), "admissible range"),
     (dict(c="0.1"), "admissible range"),
+    (dict(c=True), "admissible range"),
+    (dict(c=np.array([0.05])), "admissible range"),
     (dict(u_bounds=(np.zeros(2), np.ones(2))), "u_eq must satisfy u_bounds strictly: row 2"),
     (dict(u_bounds=(np.ones(2), -np.ones(2))), "box is empty"),
     (dict(u_bounds=(np.eye(2), np.ones(3))), "polytope"),
@@ -373,6 +375,12 @@ def call(**overrides):
 def test_bad_input_raises_value_error(overrides, match):
     with pytest.raises(ValueError, match=match):
         call(**overrides)
+
+
+def test_c_accepts_numpy_scalars():
+    good = call()
+    for c in (np.float32(0.5 * good.c_max), np.array(0.5 * good.c_max)):
+        assert call(c=c).c == pytest.approx(0.5 * good.c_max, rel=1e-6)
 
 
 def test_c_error_names_the_range():
