@@ -625,3 +625,11 @@ def test_near_singular_closed_loop_regressions(seed, condition):
     P - Q*; before the sampler seeded those directions these sets failed at 1 in 50 000 samples."""
     cert = _certificate_on_random_system(seed, condition, 50000)
     assert cert is not None and cert.holds, cert.summary()
+
+
+def test_linear_model_without_bounds_has_the_whole_space():
+    f = _linear([[1.0, 0.1], [0.0, 1.0]], [[0.0], [0.1]])
+    ti = mpcc.terminal_ingredients(f, [0.0, 0.0], [0.0], np.eye(2), [[1.0]])
+    assert ti.alpha == np.inf and ti.alpha_input == np.inf
+    assert ti.certificate is None and ti.limited_by.startswith("nothing")
+    assert eq6_residual(ti) < 1e-12
