@@ -113,7 +113,10 @@ class ConvexPolygon:
         rel = (v - v.mean(axis=0)) / scale
         area2 = float(np.sum(rel[:, 0] * np.roll(rel[:, 1], -1) - np.roll(rel[:, 0], -1) * rel[:, 1]))
         if abs(area2) <= _SHAPE_TOL:
-            raise ValueError("the vertices are collinear (polygon has zero area)")
+            if np.linalg.svd(rel, compute_uv=False)[1] <= _SHAPE_TOL:
+                raise ValueError("the vertices are collinear (polygon has zero area)")
+            raise ValueError("the polygon has zero signed area: its vertices are not in boundary order "
+                             "(self-intersecting)")
         order = np.arange(n) if area2 > 0 else np.r_[0, np.arange(n - 1, 0, -1)]   # keep vertex 0 first
         rel = rel[order]
         e_in = rel - np.roll(rel, 1, axis=0)       # edge arriving at each vertex
@@ -125,7 +128,7 @@ class ConvexPolygon:
         straight = np.abs(sin) <= _SHAPE_TOL
         for k in np.flatnonzero((sin < -_SHAPE_TOL) | (straight & (cos < 0))):
             raise ValueError(f"polygon is not convex: reflex turn at vertex {int(order[k])} "
-                             f"{v[order[k]].tolist()}")
+                             f"{v[order[k]].tolist()} (or the vertices are not in boundary order)")
         winding = float(np.sum(np.arctan2(sin, cos))) / (2 * np.pi)
         if abs(winding - 1.0) > 1e-6:
             raise ValueError(f"polygon is not simple: its boundary winds {winding:.0f} times")

@@ -71,6 +71,7 @@ def test_contains():
     ([[0, 0, 0], [1, 0, 0], [0, 1, 0]], "shape"),
     ([[0, 0], [2, 0], [0.2, 1], [1, -1], [1.8, 1]], "not"),      # a self-intersecting star
     ("abc", "numeric"),
+    ([[0, 0], [1, 1], [1, 0], [0, 1]], "boundary order"),          # a bow-tie
 ])
 def test_bad_polygons_raise(vertices, words):
     with pytest.raises(ValueError, match=words.replace("(", r"\(")):
