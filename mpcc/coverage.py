@@ -97,7 +97,7 @@ def _uniform_moments(dg, value):
 def _quadrature_moments(dg, density):
     m = len(dg.points)
     own, nodes, w = triangle_quadrature(dg.owner, dg.points[dg.owner], dg.a, dg.b)
-    w = w * evaluate_density(density, dg.to_physical(nodes))
+    w = w * evaluate_density(density, dg.to_physical(nodes), own)
     r = nodes - dg.points[own]
     mass = np.bincount(own, w, minlength=m)
     first = np.column_stack([np.bincount(own, w * r[:, 0], minlength=m),

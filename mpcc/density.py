@@ -215,7 +215,7 @@ def _normal_interval_moments(a, b, mu, s, p):
     return m0, m1 + d * m0, m2 + 2 * d * m1 + d * d * m0
 
 
-def evaluate_density(density, points):
+def evaluate_density(density, points, owners=None):
     """Evaluate a density and check its values.
 
     Parameters
@@ -223,6 +223,8 @@ def evaluate_density(density, points):
     density : callable
         Φ, mapping (K, 2) points to (K,) values.
     points : (K, 2) ndarray
+    owners : (K,) int ndarray, optional
+        The robot whose cell holds each point, named in error messages.
 
     Returns
     -------
@@ -240,14 +242,11 @@ def evaluate_density(density, points):
     if vals.shape != (len(points),):
         raise ValueError(f"density returned shape {vals.shape} for {len(points)} points; expected "
                          f"({len(points)},)")
-    bad = ~np.isfinite(vals)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise ValueError(f"density is not finite at {points[i].tolist()}: {vals[i]}")
-    neg = vals < 0
-    if neg.any():
-        i = int(np.flatnonzero(neg)[0])
-        raise ValueError(f"density is negative at {points[i].tolist()}: {vals[i]}")
+    for bad, what in ((~np.isfinite(vals), "not finite"), (vals < 0, "negative")):
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            where = f" (in the cell of robot {int(owners[i])})" if owners is not None else ""
+            raise ValueError(f"density is {what} at {points[i].tolist()}{where}: {vals[i]}")
     return vals
 
 

@@ -164,7 +164,7 @@ def test_zero_total_mass_raises():
 
 
 @pytest.mark.parametrize("phi, words", [
-    (lambda q: q[:, 0] - 0.5, "negative"),
+    (lambda q: q[:, 0] - 0.5, r"negative at .* \(in the cell of robot [01]\)"),
     (lambda q: np.where(q[:, 0] > 0.9, np.nan, 1.0), "not finite"),
     (lambda q: np.where(q[:, 0] > 0.9, np.inf, 1.0), "not finite"),
     (lambda q: np.ones((len(q), 2)), "shape"),
