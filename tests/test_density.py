@@ -132,3 +132,31 @@ def test_box_moments_closed_form_against_one_dimensional_quadrature():
     assert tail == pytest.approx(0.5 * (erfc(8 / np.sqrt(2)) - erfc(9 / np.sqrt(2))), rel=1e-14)
     with pytest.raises(ValueError, match="diagonal"):
         GaussianMixture([[0, 0]], [[[1, 0.1], [0.1, 1]]]).box_moments((0, 0, 1, 1), [0, 0])
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from test_geometry_reference import random_convex_polygon, random_points_in  # noqa: E402
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(1, 30), k=st.integers(1, 3))
+def test_cell_masses_add_up_to_the_region_mass(seed, m, k):
+    rng = np.random.default_rng(seed)
+    region = ConvexPolygon(random_convex_polygon(rng, 8))
+    D = region.diameter
+    covs = []
+    for _ in range(k):
+        a = rng.uniform(0.1, 0.4, 2) * D
+        th = rng.uniform(0, np.pi)
+        R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
+        covs.append(R @ np.diag(a ** 2) @ R.T)
+    gm = GaussianMixture(random_points_in(rng, region.vertices, k), covs, rng.uniform(0.2, 1, k))
+    p = random_points_in(rng, region.vertices, m)
+    whole = cell_moments([region.centroid], region, gm).mass[0]
+    parts = cell_moments(p, region, gm)
+    assert parts.mass.sum() == pytest.approx(whole, rel=1e-8)
+    c = centroids(p, region, gm)
+    for cell, ci in zip(voronoi_cells(p, region), c):
+        assert cell.contains(ci, tol=1e-12)
