@@ -58,9 +58,13 @@ def closed_loop_sequence(steps=60, hold=15, seed=0, horizon=20):
 
 
 def solve_sequence(model, problems, backend, horizon=20, repeats=1):
-    """Solve the sequence warm-started; per-solve wall times (min over repeats) and solutions."""
+    """Solve the sequence warm-started.
+
+    Returns per-solve wall times of ``solve()`` and of the solver calls alone (each the
+    minimum over ``repeats``, to damp the noise of a shared machine) and the solutions.
+    """
     mpc = mpcc.TrackingMPC(model, horizon=horizon, backend=backend)
-    best_times = None
+    best_times = best_solver = None
     for _ in range(repeats):
         times, sols, prev = [], [], None
         for i, k, x, r in problems:
@@ -70,9 +74,10 @@ def solve_sequence(model, problems, backend, horizon=20, repeats=1):
             prev = mpc.solve(x, r, warm_start=prev)
             times.append(time.perf_counter() - t0)
             sols.append(prev)
-        times = np.array(times)
+        times, solver = np.array(times), np.array([s.solve_time for s in sols])
         best_times = times if best_times is None else np.minimum(best_times, times)
-    return best_times, sols
+        best_solver = solver if best_solver is None else np.minimum(best_solver, solver)
+    return best_times, best_solver, sols
 
 
 def run(steps=60, hold=15, seed=0, horizon=20, repeats=3):
@@ -95,6 +100,8 @@ def run(steps=60, hold=15, seed=0, horizon=20, repeats=3):
     dict
         ``ipopt_median_ms``, ``ipopt_p95_ms``, ``fatrop_median_ms``, ``fatrop_p95_ms``,
         ``ratio_median`` (fatrop / ipopt), ``max_u0_difference``, ``max_x_pred_difference``,
+        ``median_u0_difference``, ``fraction_u0_agree_1e-6`` (the problem is non-convex: after a
+        large reference jump the two solvers can end in different local minima),
         failure counts, iteration medians, solver-only median times, machine info.
     """
     model, problems = closed_loop_sequence(steps, hold, seed, horizon)
@@ -103,12 +110,12 @@ def run(steps=60, hold=15, seed=0, horizon=20, repeats=3):
            "solves": int(len(problems)), "warm_solves": int(warm.sum())}
     sols = {}
     for backend in ("ipopt", "fatrop"):
-        times, sol = solve_sequence(model, problems, backend, horizon, repeats)
+        times, solver_times, sol = solve_sequence(model, problems, backend, horizon, repeats)
         sols[backend] = sol
         t = times[warm] * 1e3
         out[f"{backend}_median_ms"] = float(np.median(t))
         out[f"{backend}_p95_ms"] = float(np.percentile(t, 95))
-        out[f"{backend}_solver_median_ms"] = float(np.median([s.solve_time for s, w in zip(sol, warm) if w]) * 1e3)
+        out[f"{backend}_solver_median_ms"] = float(np.median(solver_times[warm]) * 1e3)
         out[f"{backend}_cold_median_ms"] = float(np.median(times[~warm]) * 1e3)
         out[f"{backend}_median_iterations"] = float(np.median([s.iterations for s, w in zip(sol, warm) if w]))
         out[f"{backend}_failures"] = int(sum(not s.success for s in sol))
@@ -117,6 +124,9 @@ def run(steps=60, hold=15, seed=0, horizon=20, repeats=3):
     out["max_u0_difference"] = float(max(np.max(np.abs(a.u0 - b.u0)) for a, b in zip(sols["ipopt"], sols["fatrop"])))
     out["max_x_pred_difference"] = float(max(np.max(np.abs(a.x_pred - b.x_pred))
                                              for a, b in zip(sols["ipopt"], sols["fatrop"])))
+    d = np.array([np.max(np.abs(a.u0 - b.u0)) for a, b in zip(sols["ipopt"], sols["fatrop"])])
+    out["median_u0_difference"] = float(np.median(d))
+    out["fraction_u0_agree_1e-6"] = float(np.mean(d < 1e-6))
     out["targets"] = {"fatrop_median_le_1ms": out["fatrop_median_ms"] <= 1.0,
                       "ratio_le_0.35": out["ratio_median"] <= 0.35}
     out["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
