@@ -242,3 +242,31 @@ def test_bad_inputs(bicycle, mpc):
         TrackingMPC("bicycle")
     with pytest.raises(TypeError):
         TrackingMPC(bicycle, horizn=10)
+
+
+def test_user_model_without_steady_state_parametrisation():
+    """A user-built model: single integrator, steady states found through (4h) x = f(x, u)."""
+    import casadi as ca
+
+    from mpcc import Model
+    from mpcc.models import box_polytope
+
+    A_u, b_u, labels = box_polytope([-1, -1], [1, 1], ["vx", "vy"])
+    model = Model(lambda x, u: ca.vertcat(x[0] + 0.1 * u[0], x[1] + 0.1 * u[1]), 2, 2, np.eye(2),
+                  A_u=A_u, b_u=b_u, input_labels=labels, name="integrator").with_region(SQUARE)
+    mpc = TrackingMPC(model, horizon=10)
+    assert mpc.ocp.nw == 4  # w = (x_bar, u_bar)
+    states, inputs, sols = closed_loop(mpc, [0.1, 0.9], [0.7, 0.2], 30)
+    assert all(s.success for s in sols)
+    np.testing.assert_allclose(states[-1], [0.7, 0.2], atol=1e-6)
+    np.testing.assert_allclose(sols[-1].u_bar, 0.0, atol=1e-8)
+    assert np.max(model.input_violation(inputs)) <= 1e-9
+
+
+def test_one_controller_serves_many_robots(mpc):
+    """solve() is stateless apart from the explicit warm start."""
+    a1 = mpc.solve([0.2, 0.2, 0.0, 0.0], [0.6, 0.7])
+    mpc.solve([0.8, 0.1, 2.0, -0.3], [0.1, 0.5])
+    a2 = mpc.solve([0.2, 0.2, 0.0, 0.0], [0.6, 0.7])
+    np.testing.assert_array_equal(a1.u_pred, a2.u_pred)
+    np.testing.assert_array_equal(a1.x_pred, a2.x_pred)
