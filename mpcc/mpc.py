@@ -143,9 +143,12 @@ class TrackingMPC:
         They must have been computed for this model at rest; by Assumption 1 they
         then hold at every position.
     backend : {"ipopt", "fatrop"}
-        NLP solver.
+        NLP solver.  Both solve the same stage-ordered transcription
+        (:mod:`mpcc._ocp`).  With ``"fatrop"`` a solve that fatrop does not finish is
+        retried by IPOPT from the same start (the status then reads
+        ``"SOLVER_RET_UNKNOWN, ipopt: Solve_Succeeded"``).
     max_solver_iterations : int, optional
-        Iteration cap (default 200 for IPOPT, 500 for fatrop); small values inject faults.
+        Iteration cap of every solver call (default 300); small values inject faults.
     solver_options : dict, optional
         Extra options merged into the backend's option dict (``{"ipopt.tol": 1e-10}``).
     norm_epsilon : float
@@ -352,6 +355,15 @@ class TrackingMPC:
         warm_start : MPCSolution, optional
             The previous solution for this robot; it is shifted one step and used
             as the initial point, and it is the fallback plan if this solve fails.
+
+        Notes
+        -----
+        Besides the warm start, at most two more starts are tried, each only when
+        needed: the robot held at rest (when the warm-started solve fails, e.g. after a
+        large reference jump) and a small deterministic input wiggle (when the solution
+        leaves the robot parked at its position while the reference is elsewhere, a
+        stationary point of the nonholonomic problem).  The lowest-cost successful
+        solution is returned; ``solve_time`` and ``iterations`` add up all attempts.
 
         Returns
         -------

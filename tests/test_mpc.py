@@ -270,3 +270,33 @@ def test_one_controller_serves_many_robots(mpc):
     a2 = mpc.solve([0.2, 0.2, 0.0, 0.0], [0.6, 0.7])
     np.testing.assert_array_equal(a1.u_pred, a2.u_pred)
     np.testing.assert_array_equal(a1.x_pred, a2.x_pred)
+
+
+def test_fatrop_fault_injection_falls_back(bicycle, mpc):
+    good = mpc.solve([0.2, 0.3, 0.0, 0.0], [0.7, 0.6])
+    x1 = bicycle.step(good.x0, good.u0)
+    starved = TrackingMPC(bicycle, backend="fatrop", max_solver_iterations=2)
+    sol = starved.solve(x1, [0.7, 0.6], warm_start=good)
+    assert not sol.success and sol.fallback
+    assert "ipopt: Maximum_Iterations_Exceeded" in sol.status  # the IPOPT rescue is capped too
+    np.testing.assert_array_equal(sol.u_pred[:-1], good.u_pred[1:])
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+unit = st.floats(0.02, 0.98)
+
+
+@settings(max_examples=8, deadline=None)
+@given(px=unit, py=unit, theta=st.floats(-3.1, 3.1), rx=unit, ry=unit)
+def test_any_start_and_reference_in_the_square(mpc, bicycle, px, py, theta, rx, ry):
+    """Cold solves from anywhere in Q: a feasible plan (or a marked fallback), never an exception."""
+    x0 = np.array([px, py, theta, 0.0])
+    sol = mpc.solve(x0, [rx, ry])
+    assert np.all(np.isfinite(sol.u_pred)) and np.all(np.isfinite(sol.x_pred))
+    assert bicycle.input_violation(sol.u_pred).max() <= 1e-6
+    assert bicycle.state_violation(sol.x_pred[1:]).max() <= 1e-6
+    assert sol.success or sol.fallback
+    if sol.success:
+        assert SQUARE.contains(sol.r_bar, tol=1e-9)
+        np.testing.assert_allclose(sol.x_pred[-1], sol.x_bar, atol=1e-7)
