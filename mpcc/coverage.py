@@ -13,7 +13,7 @@ Every cell is a fan of triangles around its robot, and all moments are taken
 about the robot itself: ``∫ (q - p_i)`` and ``∫ ||q - p_i||²``, which avoids the
 cancellation of ``J - 2 p·S + |p|² A``. For Φ = const the triangle moments are
 closed form (exact to rounding): a triangle ``(0, a, b)`` has area
-``A = |a × b| / 2``, first moment ``A (a + b) / 3`` and polar second moment
+``A = (a × b) / 2``, first moment ``A (a + b) / 3`` and polar second moment
 ``A (|a|² + a·b + |b|²) / 6``. Other densities use the triangle quadrature of
 :mod:`mpcc.density`.
 
@@ -84,7 +84,7 @@ def _uniform_moments(dg, value):
     m = len(dg.points)
     p = dg.points[dg.owner]
     a, b = dg.a - p, dg.b - p
-    area = 0.5 * np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+    area = 0.5 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
     s = (area / 3.0)[:, None] * (a + b)
     j = area / 6.0 * (np.einsum("ij,ij->i", a, a) + np.einsum("ij,ij->i", a, b) + np.einsum("ij,ij->i", b, b))
     mass = np.bincount(dg.owner, area, minlength=m)

@@ -328,7 +328,8 @@ def triangle_quadrature(owner, v0, v1, v2):
         ``Σ weights * f(nodes)`` over a cell approximates ``∫_cell f``.
     """
     owner, v0, v1, v2, size = _subdivide(np.asarray(owner), v0, v1, v2)
-    area2 = np.abs((v1[:, 0] - v0[:, 0]) * (v2[:, 1] - v0[:, 1]) - (v1[:, 1] - v0[:, 1]) * (v2[:, 0] - v0[:, 0]))
+    # signed: fan triangles are counter-clockwise (see mpcc.geometry._Diagram)
+    area2 = (v1[:, 0] - v0[:, 0]) * (v2[:, 1] - v0[:, 1]) - (v1[:, 1] - v0[:, 1]) * (v2[:, 0] - v0[:, 0])
     orders = _order_for(size) if len(size) else np.zeros(0, dtype=int)
     owners, nodes, weights = [], [], []
     for n in np.unique(orders):

@@ -14,8 +14,8 @@ so it is read off the triangulation without clipping, vectorised over all such
 cells. Only the O(sqrt M) cells near the boundary of ``Q`` are clipped: the
 region polygon is cut by the perpendicular bisectors with the cell's Delaunay
 neighbours, which is exact because ``V_i(p) = Q ∩ (∩_{j in N(i)} H_ij)``.
-Four far-away points, which provably own no part of ``Q``, are added to the
-triangulation so that M < 3 and collinear robots need no special case. If Qhull
+When the robots alone cannot be triangulated (M < 3, collinear robots), four
+far-away points that provably own no part of ``Q`` are added to them. If Qhull
 still fails or drops a point that is not coincident, an exact clipping that
 visits the other robots nearest first (stopping once no farther robot can cut
 the cell) is used instead.
@@ -363,9 +363,9 @@ def validate_positions(positions, region):
 class _Diagram:
     """Voronoi cells in the normalised frame (region centroid 0, diameter 1).
 
-    Every cell is a fan of triangles ``(p_i, a_k, b_k)`` around its generator
-    (non-negative orientation is not assumed: moments use absolute areas, valid
-    because the generator lies in its own convex cell).
+    Every cell is a fan of counter-clockwise triangles ``(p_i, a_k, b_k)`` around
+    its generator; moments use signed areas (a triangle can only come out
+    negative through rounding at nearly cocircular generators, and then cancels).
     """
 
     positions: np.ndarray   # (M, 2) the positions as given (physical frame)
@@ -502,11 +502,11 @@ def _fan(points, polygons):
     return owner, verts, verts[nxt]
 
 
-# Four far points added to every triangulation (normalised frame: the region lies
-# within distance 1 of the origin). Each is farther than 3 from any point of the
-# region while every robot is within 1 of it, so they own no part of the region;
-# they make the triangulation non-degenerate for M < 3 or collinear robots and
-# put every robot off the hull, so no Voronoi cell is unbounded.
+# Four far points added to the triangulation when the robots alone cannot be
+# triangulated (M < 3, collinear robots). In the normalised frame the region lies
+# within distance 1 of the origin, so each far point is farther than 3 from any
+# point of the region while every robot is within 1 of it: they own no part of
+# the region. (They are not always added: they make Qhull about 40% slower.)
 _FAR = np.array([[4.0, 0.0], [0.0, 4.0], [-4.0, 0.0], [0.0, -4.0]])
 
 
@@ -518,11 +518,18 @@ def _diagram(positions, region, check=True):
     rv = (region.vertices - origin) / scale
     region_poly = [tuple(v) for v in rv.tolist()]
     m = len(pts)
-    aug = np.concatenate([pts, _FAR])
-    try:
-        tri = Delaunay(aug)
-    except QhullError:
-        tri = None
+    tri, aug = None, pts
+    if m >= 3:
+        try:
+            tri = Delaunay(pts)
+        except QhullError:      # collinear robots
+            tri = None
+    if tri is None:
+        aug = np.concatenate([pts, _FAR])
+        try:
+            tri = Delaunay(aug)
+        except QhullError:
+            tri = None
     if tri is not None and len(tri.coplanar):
         # Qhull left a point out: it duplicates (or nearly) another point.
         c = tri.coplanar[0]
@@ -552,13 +559,27 @@ def _diagram(positions, region, check=True):
     boundary[simp[cc_out].ravel()] = True
     boundary[m:] = True
     neigh = tri.neighbors
+    # robots on the convex hull have unbounded Voronoi cells: clip them
+    hull_t, hull_k = np.nonzero(neigh < 0)
+    boundary[simp[hull_t, (hull_k + 1) % 3]] = True
+    boundary[simp[hull_t, (hull_k + 2) % 3]] = True
 
     # Voronoi edge dual to the Delaunay edge opposite local vertex k of triangle t
     t_idx, k_idx = np.nonzero(neigh > np.arange(len(simp))[:, None])
     other = neigh[t_idx, k_idx]
+    # Oriented combinatorially, not by the sign of the fan triangle: going from u to w
+    # along a CCW triangle t, t lies on the left, so counter-clockwise about u the
+    # Voronoi edge runs from cc[other] to cc[t], and about w from cc[t] to cc[other].
+    # With signed areas a wrongly flipped near-degenerate edge then cancels against
+    # its neighbour instead of adding, and interior cells tile to rounding error.
+    tp = aug[simp]
+    ccw = ((tp[:, 1, 0] - tp[:, 0, 0]) * (tp[:, 2, 1] - tp[:, 0, 1])
+           - (tp[:, 1, 1] - tp[:, 0, 1]) * (tp[:, 2, 0] - tp[:, 0, 0]))[t_idx, None] > 0
+    c_t, c_o = cc[t_idx], cc[other]
+    first, second = np.where(ccw, c_o, c_t), np.where(ccw, c_t, c_o)
     owner = np.concatenate([simp[t_idx, (k_idx + 1) % 3], simp[t_idx, (k_idx + 2) % 3]])
-    ea = np.concatenate([cc[t_idx], cc[t_idx]])
-    eb = np.concatenate([cc[other], cc[other]])
+    ea = np.concatenate([first, second])
+    eb = np.concatenate([second, first])
     keep = ~boundary[owner]
     owner, ea, eb = owner[keep], ea[keep], eb[keep]
 
