@@ -539,18 +539,20 @@ def _diagram(positions, region, check=True):
     if tri is None:
         return _diagram_by_clipping(p, pts, origin, scale, region_poly)
 
-    indptr, nbr = tri.vertex_neighbor_vertices
-    src = np.repeat(np.arange(len(aug)), np.diff(indptr))
-    real = (src < m) & (nbr < m)
+    simp = tri.simplices
+    # directed Delaunay edges, each seen from both sides (and from both of its triangles)
+    src = simp.ravel()
+    dst = simp[:, [1, 2, 0]].ravel()
+    real = (src < m) & (dst < m)
     if real.any():
-        edge = aug[nbr[real]] - aug[src[real]]
+        # the nearest other robot is always a Delaunay neighbour
+        edge = aug[dst[real]] - aug[src[real]]
         elen = np.einsum("ij,ij->i", edge, edge)
         k = int(np.argmin(elen))
         if elen[k] <= COINCIDENCE_TOL ** 2:
-            raise _coincidence_error(p, src[real][k], nbr[real][k])
+            raise _coincidence_error(p, src[real][k], dst[real][k])
 
-    simp = tri.simplices
-    cc = _circumcentres(aug[simp])
+    cc, orient = _circumcentres(aug[simp])
     A, b = region.halfspaces()
     b_n = (b - A @ origin) / scale
     # written as 'not inside' so that a non-finite circumcentre (a sliver triangle) counts as outside
@@ -572,9 +574,7 @@ def _diagram(positions, region, check=True):
     # Voronoi edge runs from cc[other] to cc[t], and about w from cc[t] to cc[other].
     # With signed areas a wrongly flipped near-degenerate edge then cancels against
     # its neighbour instead of adding, and interior cells tile to rounding error.
-    tp = aug[simp]
-    ccw = ((tp[:, 1, 0] - tp[:, 0, 0]) * (tp[:, 2, 1] - tp[:, 0, 1])
-           - (tp[:, 1, 1] - tp[:, 0, 1]) * (tp[:, 2, 0] - tp[:, 0, 0]))[t_idx, None] > 0
+    ccw = orient[t_idx, None] > 0
     c_t, c_o = cc[t_idx], cc[other]
     first, second = np.where(ccw, c_o, c_t), np.where(ccw, c_t, c_o)
     owner = np.concatenate([simp[t_idx, (k_idx + 1) % 3], simp[t_idx, (k_idx + 2) % 3]])
@@ -583,11 +583,17 @@ def _diagram(positions, region, check=True):
     keep = ~boundary[owner]
     owner, ea, eb = owner[keep], ea[keep], eb[keep]
 
+    # neighbour lists of the cells to clip, from the edges of their triangles
+    both_s, both_d = np.concatenate([src, dst]), np.concatenate([dst, src])
+    sel = boundary[both_s] & (both_s < m) & (both_d < m)
+    key = np.unique(both_s[sel] * len(aug) + both_d[sel])
+    e_src, e_dst = key // len(aug), key % len(aug)
+    cuts = np.searchsorted(e_src, np.arange(m + 1))
     polygons = {}
     pl = pts.tolist()
+    nb_all = e_dst.tolist()
     for i in np.flatnonzero(boundary[:m]).tolist():
-        nb = nbr[indptr[i]:indptr[i + 1]]
-        poly = _clip_cell(i, pl, nb[nb < m].tolist(), region_poly)
+        poly = _clip_cell(i, pl, nb_all[cuts[i]:cuts[i + 1]], region_poly)
         polygons[i] = np.array(poly)
     fo, fa, fb = _fan(pts, polygons)
     return _Diagram(p, origin, scale, pts, np.concatenate([owner, fo]), np.concatenate([ea, fa]),
@@ -612,16 +618,21 @@ def _diagram_by_clipping(p, pts, origin, scale, region_poly):
 
 
 def _circumcentres(tri_pts):
-    """(T, 2) circumcentres of triangles given as (T, 3, 2), relative to vertex 0 for accuracy."""
+    """Circumcentres of triangles given as (T, 3, 2), computed relative to vertex 0 for accuracy.
+
+    Returns the (T, 2) centres and the (T,) doubled signed areas (positive for
+    counter-clockwise triangles).
+    """
     o = tri_pts[:, 0]
     a = tri_pts[:, 1] - o
     b = tri_pts[:, 2] - o
     d = 2.0 * (a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
     aa = np.einsum("ij,ij->i", a, a)
     bb = np.einsum("ij,ij->i", b, b)
-    ux = (b[:, 1] * aa - a[:, 1] * bb) / d
-    uy = (a[:, 0] * bb - b[:, 0] * aa) / d
-    return o + np.column_stack([ux, uy])
+    with np.errstate(divide="ignore", invalid="ignore"):   # degenerate triangles: inf/nan, caught by the caller
+        ux = (b[:, 1] * aa - a[:, 1] * bb) / d
+        uy = (a[:, 0] * bb - b[:, 0] * aa) / d
+    return o + np.column_stack([ux, uy]), d / 2
 
 
 def voronoi_cells(positions, region):
