@@ -34,7 +34,16 @@ MIXTURE = mpcc.GaussianMixture([[0.3, 0.3], [0.7, 0.75], [0.8, 0.2]],
 
 def _stats(samples):
     s = np.asarray(samples)
-    return {"median_s": float(np.median(s)), "p95_s": float(np.percentile(s, 95)), "n": len(s)}
+    return {"median_s": float(np.median(s)), "p95_s": float(np.percentile(s, 95)), "min_s": float(s.min()),
+            "n": len(s)}
+
+
+def _ratios(num, den):
+    """Ratios of two interleaved timing series: of the medians, of the minima (least disturbed by
+    other load on a shared machine) and the median of the pairwise ratios."""
+    num, den = np.asarray(num), np.asarray(den)
+    return {"ratio_median": float(np.median(num) / np.median(den)), "ratio_min": float(num.min() / den.min()),
+            "ratio_paired_median": float(np.median(num / den))}
 
 
 def _time(fn, repeats):
@@ -62,10 +71,8 @@ def _uniform_vs_delaunay(m, repeats, rng):
         t_cen += _time(lambda: mpcc.centroids(p, UNIT), 1)
     fast = mpcc.centroids(p, UNIT)
     ref = _reference_centroids(p, UNIT)
-    d, c = _stats(t_del), _stats(t_cen)
-    return {"M": m, "delaunay": d, "centroids": c,
-            "ratio_median": c["median_s"] / d["median_s"], "target_ratio": 4.0,
-            "max_abs_error_vs_clipping": float(np.abs(fast - ref).max())}
+    return {"M": m, "delaunay": _stats(t_del), "centroids": _stats(t_cen), **_ratios(t_cen, t_del),
+            "target_ratio": 4.0, "max_abs_error_vs_clipping": float(np.abs(fast - ref).max())}
 
 
 def _mixture_vs_uniform(m, repeats, rng):
@@ -74,8 +81,7 @@ def _mixture_vs_uniform(m, repeats, rng):
     for _ in range(repeats):
         t_u += _time(lambda: mpcc.centroids(p, UNIT), 1)
         t_g += _time(lambda: mpcc.centroids(p, UNIT, MIXTURE), 1)
-    u, g = _stats(t_u), _stats(t_g)
-    return {"M": m, "uniform": u, "gaussian_mixture": g, "ratio_median": g["median_s"] / u["median_s"],
+    return {"M": m, "uniform": _stats(t_u), "gaussian_mixture": _stats(t_g), **_ratios(t_g, t_u),
             "target_ratio": 20.0}
 
 
@@ -99,7 +105,7 @@ def _quadrature_accuracy():
     return {"max_relative_error": worst, "target": 1e-8, "sigma_min_over_diameter": 0.1}
 
 
-def run(repeats=15, seed=0):
+def run(repeats=31, seed=0):
     """Run every geometry figure of issue 5 target 3.
 
     Parameters
@@ -118,7 +124,7 @@ def run(repeats=15, seed=0):
     mpcc.centroids(rng.random((1000, 2)), UNIT, MIXTURE)
     out = {
         "uniform_1000": _uniform_vs_delaunay(1000, repeats, rng),
-        "uniform_10000": _uniform_vs_delaunay(10000, max(3, repeats // 3), rng),
+        "uniform_10000": _uniform_vs_delaunay(10000, max(5, repeats // 3), rng),
         "mixture_1000": _mixture_vs_uniform(1000, repeats, rng),
         "quadrature": _quadrature_accuracy(),
         "machine": {"cpu_count": os.cpu_count(), "python": platform.python_version(),
@@ -136,6 +142,6 @@ def run(repeats=15, seed=0):
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--repeats", type=int, default=31)
     args = ap.parse_args()
     print(json.dumps(run(repeats=args.repeats), indent=2))
