@@ -127,7 +127,8 @@ def test_invariance_under_rotation_translation_and_scaling(seed, m, angle, dx, d
     moved = ConvexPolygon(_rigid(verts, angle, [dx, dy], scale))
     pm = _rigid(p, angle, [dx, dy], scale)
     c, cm = centroids(p, region), centroids(pm, moved)
-    np.testing.assert_allclose(cm, _rigid(c, angle, [dx, dy], scale), atol=1e-9 * scale * moved.diameter + 1e-12 * (abs(dx) + abs(dy)))
+    atol = 1e-9 * scale * moved.diameter + 1e-12 * (abs(dx) + abs(dy))
+    np.testing.assert_allclose(cm, _rigid(c, angle, [dx, dy], scale), atol=atol)
     assert coverage_cost(pm, moved) == pytest.approx(scale ** 4 * coverage_cost(p, region), rel=1e-8)
 
 

@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-from scipy.special import erf
 
 from mpcc import ConvexPolygon, GaussianMixture, cell_moments, centroids, coverage_cost, voronoi_cells
 from mpcc.density import _reference_rule

@@ -6,7 +6,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mpcc import ConvexPolygon, validate_positions, voronoi_cells
-from mpcc.geometry import COINCIDENCE_TOL
 
 from test_geometry_reference import clip_all_pairs, polygon_area_centroid, random_convex_polygon, random_points_in
 

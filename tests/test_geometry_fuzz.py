@@ -18,7 +18,6 @@ def _assert_partition(p, region, rel=1e-8):
     areas = np.array([c.area for c in cells])
     assert np.isfinite(areas).all() and (areas >= 0).all()
     assert abs(areas.sum() - region.area) <= rel * region.area
-    D = region.diameter
     for c, q in zip(cells, p):
         assert np.isfinite(c.vertices).all()
         assert c.contains(q, tol=rel) or c.area <= rel * region.area
