@@ -9,9 +9,11 @@ positions ``p``:
 The partition is computed exactly (no grid). One Delaunay triangulation of the
 positions (``scipy.spatial.Delaunay``) gives the Voronoi neighbours and the
 Voronoi vertices (the circumcentres). A cell whose generator is not on the convex
-hull and whose Voronoi vertices all lie in ``Q`` *is* the unbounded Voronoi cell,
-so it is read off the triangulation without clipping, vectorised over all such
-cells. Only the O(sqrt M) cells near the boundary of ``Q`` are clipped: the
+hull and whose Voronoi vertices all lie in ``Q`` equals its cell in the unbounded
+diagram, so it is read off the triangulation without clipping, vectorised over
+all such cells (as a fan of triangles from the generator over its Voronoi
+edges, oriented from the triangulation so that the cells tile exactly even
+where nearly cocircular generators make Voronoi edges vanishingly short). Only the O(sqrt M) cells near the boundary of ``Q`` are clipped: the
 region polygon is cut by the perpendicular bisectors with the cell's Delaunay
 neighbours, which is exact because ``V_i(p) = Q ∩ (∩_{j in N(i)} H_ij)``.
 When the robots alone cannot be triangulated (M < 3, collinear robots), four
