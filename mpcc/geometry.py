@@ -533,11 +533,16 @@ def _diagram(positions, region, check=True):
         except QhullError:
             tri = None
     if tri is not None and len(tri.coplanar):
-        # Qhull left a point out: it duplicates (or nearly) another point.
-        c = tri.coplanar[0]
-        if np.linalg.norm(aug[c[0]] - aug[c[2]]) <= COINCIDENCE_TOL:
-            raise _coincidence_error(p, c[0], c[2])
-        tri = None
+        # Qhull left a point out (rows: point, facet, nearest vertex). Rows naming
+        # index len(aug) refer to Qhull's own point at infinity (option Qz) and are
+        # harmless; any other left-out point duplicates (or nearly) another one.
+        cop = tri.coplanar
+        cop = cop[(cop[:, 0] < len(aug)) & (cop[:, 2] < len(aug))]
+        if len(cop):
+            i, j = int(cop[0, 0]), int(cop[0, 2])
+            if i < m and j < m and np.linalg.norm(aug[i] - aug[j]) <= COINCIDENCE_TOL:
+                raise _coincidence_error(p, i, j)
+            tri = None
     if tri is None:
         return _diagram_by_clipping(p, pts, origin, scale, region_poly)
 

@@ -45,7 +45,7 @@ def _partition_or_clear_error(p, region):
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), m=st.integers(2, 40), jitter=st.sampled_from([0.0, 1e-14, 1e-12, 1e-9, 1e-6]))
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(2, 40), jitter=st.sampled_from([0.0, 1e-16, 1e-15, 1e-14, 1e-12, 1e-9, 1e-6]))
 def test_nearly_collinear_robots(seed, m, jitter):
     rng = np.random.default_rng(seed)
     region = ConvexPolygon.box(0, 0, 1, 1)
@@ -129,3 +129,13 @@ def test_polygon_with_many_vertices():
     assert disc.area == pytest.approx(np.pi, rel=1e-6)
     assert disc.diameter == pytest.approx(2.0, rel=1e-12)
     _assert_partition(np.random.default_rng(5).random((30, 2)) - 0.5, disc)
+
+
+def test_nearly_collinear_four_robots_where_qhull_reports_its_point_at_infinity():
+    # found by notebook 02: Qhull lists its Qz point at infinity as "coplanar" here
+    p = np.array([[0.12343750000000005, 0.5000000000000006], [0.36953125000000003, 0.49999999999999833],
+                  [0.6171875, 0.5000000000000002], [0.879296875, 0.4999999999999997]])
+    cells = _assert_partition(p, ConvexPolygon.box(0, 0, 1, 1))
+    np.testing.assert_allclose([c.bounds[0] for c in cells], [0, (p[0, 0] + p[1, 0]) / 2,
+                                                              (p[1, 0] + p[2, 0]) / 2, (p[2, 0] + p[3, 0]) / 2],
+                               atol=1e-12)
