@@ -87,6 +87,30 @@ class MPCSolution:
     lam_x: np.ndarray = field(default=None, repr=False)
 
 
+class _Buffered:
+    """A CasADi Function evaluated on preallocated NumPy arrays (no DM conversions).
+
+    Calling a small CasADi Function with NumPy arguments costs ~0.1-0.2 ms in
+    conversions, more than the evaluation; the buffer interface avoids them.
+    Outputs are copies.
+    """
+
+    def __init__(self, fn):
+        self.buf, self.trigger = fn.buffer()
+        self.ins = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self.outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        for i, a in enumerate(self.ins):
+            self.buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(self.outs):
+            self.buf.set_res(i, memoryview(a))
+
+    def __call__(self, *args):
+        for a, v in zip(self.ins, args):
+            a[:] = v
+        self.trigger()
+        return [o.copy() for o in self.outs]
+
+
 def _weight(W, n, name, definite):
     W = np.asarray(W, dtype=float)
     if W.ndim == 1:
@@ -226,13 +250,16 @@ class TrackingMPC:
         self.ocp = build_stage_ocp(model, self.horizon, self.Q, self.R, target_weight, target_cost,
                                    terminal, ingredients, norm_epsilon)
         self._perm_g, self._perm_x = self._dual_shift_maps()
-        # constant bounds converted to CasADi once (saves ~0.15 ms per solve)
-        self._bounds = {k: ca.DM(getattr(self.ocp, k)) for k in ("lbx", "ubx", "lbg", "ubg")}
         self._cost_fn = ca.Function("J", [self.ocp.nlp["x"], self.ocp.nlp["p"]], [self.ocp.nlp["f"]])
         # IPOPT is always built: it is the reference backend and rescues a failed fatrop solve
         self._solvers = {"ipopt": self._make_solver("ipopt")}
         if backend == "fatrop":
             self._solvers["fatrop"] = self._make_solver("fatrop")
+        # CasADi's buffer interface evaluates on preallocated NumPy arrays: converting
+        # NumPy inputs to DM costs ~50 us each, a third of a warm fatrop solve
+        self._buffers = {name: self._make_buffer(solver) for name, solver in self._solvers.items()}
+        self._steady_eval = _Buffered(self.ocp.xbar)
+        self._step_eval = _Buffered(model.function)
 
     # ---------------------------------------------------------------- backends
     def _solver_options(self, backend):
@@ -248,13 +275,15 @@ class TrackingMPC:
                     "ipopt.mu_init": 1e-3,
                     "ipopt.tol": 1e-9}
         else:
-            # fatrop detects the OCP structure from the stage-ordered problem; warm-start
-            # settings measured on the bicycle closed loop (median 3 iterations); a
-            # failed fatrop solve is retried by IPOPT
+            # fatrop detects the OCP structure from the stage-ordered problem.  It has
+            # no warm_start_init_point option (casadi 3.8.2 rejects it at the first
+            # call); a small initial barrier makes a warm start count: measured on the
+            # bicycle closed loop, mu_init = 1e-6 takes 2-3 iterations near convergence
+            # against 3-4 for 1e-4.  A failed fatrop solve is retried by IPOPT.
             opts = {"structure_detection": "auto", "equality": self.ocp.equality,
                     "print_time": False, "expand": True,
                     "fatrop": {"print_level": 0, "max_iter": cap or 300, "tol": 1e-8,
-                               "mu_init": 1e-4, "warm_start_init_point": True}}
+                               "mu_init": 1e-6}}
         prefix = backend + "."
         for key, val in self.solver_options.items():
             if backend == "fatrop" and key.startswith(prefix):
@@ -262,6 +291,19 @@ class TrackingMPC:
             elif key.startswith(prefix) or "." not in key:
                 opts[key] = val
         return opts
+
+    def _make_buffer(self, solver):
+        buf, trigger = solver.buffer()
+        fixed = {"lbx": self.ocp.lbx, "ubx": self.ocp.ubx, "lbg": self.ocp.lbg, "ubg": self.ocp.ubg}
+        ins = {}
+        for i, key in enumerate(solver.name_in()):
+            ins[key] = np.array(fixed[key], dtype=float) if key in fixed else np.zeros(solver.nnz_in(i))
+            buf.set_arg(i, memoryview(ins[key]))
+        outs = {}
+        for i, key in enumerate(solver.name_out()):
+            outs[key] = np.zeros(solver.nnz_out(i))
+            buf.set_res(i, memoryview(outs[key]))
+        return buf, trigger, ins, outs
 
     def _make_solver(self, backend):
         try:
@@ -310,8 +352,9 @@ class TrackingMPC:
         x_last = sol.x_pred[-1]
         u_last = self._terminal_law(x_last, sol.x_bar, sol.u_bar)
         us = np.vstack([sol.u_pred[1:], u_last])
-        # model.function is what model.step evaluates, minus the argument checks
-        x_next = np.asarray(m.function(x_last, u_last), dtype=float).reshape(m.nx)
+        # model.function is what model.step evaluates, minus the argument checks and
+        # the NumPy <-> DM conversions
+        x_next = self._step_eval(x_last, u_last)[0]
         xs = np.vstack([sol.x_pred[1:], x_next])
         return xs, us, sol.w
 
@@ -413,33 +456,39 @@ class TrackingMPC:
 
     def _attempt(self, z_init, lam_g, lam_x, p, x0, reference):
         """One solve, with IPOPT rescuing a failed fatrop solve; (solution or None, status, time, iters)."""
-        args = dict(x0=z_init, p=p, **self._bounds)
-        if lam_g is not None:
-            args.update(lam_g0=lam_g, lam_x0=lam_x)
         order = [self.backend] + (["ipopt"] if self.backend != "ipopt" else [])
         total_time, total_iter, words = 0.0, 0, []
         for name in order:
-            solver = self._solvers[name]
+            buf, trigger, ins, outs = self._buffers[name]
+            np.copyto(ins["x0"], z_init)
+            np.copyto(ins["p"], p)
+            if lam_g is None:
+                ins["lam_g0"].fill(0.0)
+                ins["lam_x0"].fill(0.0)
+            else:
+                np.copyto(ins["lam_g0"], lam_g)
+                np.copyto(ins["lam_x0"], lam_x)
             t0 = time.perf_counter()
             try:
-                res = solver(**args)
-                stats = solver.stats()
+                trigger()
+                stats = buf.stats()  # the buffer evaluates in its own solver memory
                 ok = bool(stats.get("success", False))
                 word = str(stats.get("unified_return_status" if name == "fatrop" else "return_status",
                                      "unknown"))
+                crashed = False
             except RuntimeError as exc:  # a solver crash is an outcome too
-                res, stats, ok = None, {}, False
+                stats, ok, crashed = {}, False, True
                 word = "solver_error: " + str(exc).splitlines()[0]
             total_time += time.perf_counter() - t0
             total_iter += int(stats.get("iter_count", 0))
             words.append(word if name == self.backend else f"{name}: {word}")
-            if res is None or not ok:
+            if crashed or not ok:
                 continue
-            z = np.asarray(res["x"]).ravel()
-            problem = self._check(z, np.asarray(res["g"]).ravel())
+            z, g = outs["x"].copy(), outs["g"].copy()
+            problem = self._check(z, g)
             if problem is None:
-                sol = self._unpack(z, x0, reference, np.asarray(res["lam_g"]).ravel(),
-                                   np.asarray(res["lam_x"]).ravel(), ", ".join(words), float(res["f"]))
+                sol = self._unpack(z, x0, reference, outs["lam_g"].copy(), outs["lam_x"].copy(),
+                                   ", ".join(words), float(outs["f"][0]))
                 return sol, sol.status, total_time, total_iter
             words[-1] += f" -> rejected: {problem}"
         return None, ", ".join(words), total_time, total_iter
@@ -463,7 +512,7 @@ class TrackingMPC:
     def _unpack(self, z, x0, reference, lam_g, lam_x, status, cost):
         o = self.ocp
         w = z[o.idx_w[0]]
-        xb, ub, rb = (np.asarray(v, dtype=float).ravel() for v in o.xbar(w))
+        xb, ub, rb = self._steady_eval(w)
         x_pred, u_pred = z[o.idx_x], z[o.idx_u]
         # x_0 is the parameter x0 itself, not the solver's copy of it
         x_pred[0] = x0
