@@ -13,12 +13,14 @@ hull and whose Voronoi vertices all lie in ``Q`` equals its cell in the unbounde
 diagram, so it is read off the triangulation without clipping, vectorised over
 all such cells (as a fan of triangles from the generator over its Voronoi
 edges, oriented from the triangulation so that the cells tile exactly even
-where nearly cocircular generators make Voronoi edges vanishingly short). Only the O(sqrt M) cells near the boundary of ``Q`` are clipped: the
-region polygon is cut by the perpendicular bisectors with the cell's Delaunay
+where nearly cocircular generators make Voronoi edges vanishingly short).
+Only the O(sqrt M) cells near the boundary of ``Q`` are clipped: the region
+polygon is cut by the perpendicular bisectors with the cell's Delaunay
 neighbours, which is exact because ``V_i(p) = Q ∩ (∩_{j in N(i)} H_ij)``.
 When the robots alone cannot be triangulated (M < 3, collinear robots), four
 far-away points that provably own no part of ``Q`` are added to them. If Qhull
-still fails or drops a point that is not coincident, an exact clipping that
+still fails, drops a point that is not coincident, or puts its point at
+infinity into a triangle (nearly collinear robots), an exact clipping that
 visits the other robots nearest first (stopping once no farther robot can cut
 the cell) is used instead.
 
@@ -512,6 +514,34 @@ def _fan(points, polygons):
 _FAR = np.array([[4.0, 0.0], [0.0, 4.0], [-4.0, 0.0], [0.0, -4.0]])
 
 
+def _triangulate(p, pts):
+    """Delaunay triangulation of the robots (alone, else with the far points), or (None, None).
+
+    A triangulation is rejected when Qhull leaves a robot out or lets its own
+    point at infinity (option Qz, index ``len(points)``) into a simplex, which
+    happens for nearly collinear robots; the caller then clips exactly.
+    """
+    m = len(pts)
+    for aug in ([pts] if m >= 3 else []) + [np.concatenate([pts, _FAR])]:
+        try:
+            tri = Delaunay(aug)
+        except QhullError:      # collinear robots
+            continue
+        if tri.simplices.min() < 0 or tri.simplices.max() >= len(aug):
+            continue
+        # coplanar rows are (point, facet, nearest vertex); rows naming the point at
+        # infinity are harmless, any other left-out point duplicates (or nearly) another
+        cop = tri.coplanar
+        cop = cop[(cop[:, 0] < len(aug)) & (cop[:, 2] < len(aug))]
+        if len(cop):
+            i, j = int(cop[0, 0]), int(cop[0, 2])
+            if i < m and j < m and np.linalg.norm(aug[i] - aug[j]) <= COINCIDENCE_TOL:
+                raise _coincidence_error(p, i, j)
+            continue
+        return tri, aug
+    return None, None
+
+
 def _diagram(positions, region, check=True):
     """Compute the bounded Voronoi diagram (see the module docstring)."""
     p = _check_positions(positions, region) if check else np.array(positions, dtype=float)
@@ -520,29 +550,7 @@ def _diagram(positions, region, check=True):
     rv = (region.vertices - origin) / scale
     region_poly = [tuple(v) for v in rv.tolist()]
     m = len(pts)
-    tri, aug = None, pts
-    if m >= 3:
-        try:
-            tri = Delaunay(pts)
-        except QhullError:      # collinear robots
-            tri = None
-    if tri is None:
-        aug = np.concatenate([pts, _FAR])
-        try:
-            tri = Delaunay(aug)
-        except QhullError:
-            tri = None
-    if tri is not None and len(tri.coplanar):
-        # Qhull left a point out (rows: point, facet, nearest vertex). Rows naming
-        # index len(aug) refer to Qhull's own point at infinity (option Qz) and are
-        # harmless; any other left-out point duplicates (or nearly) another one.
-        cop = tri.coplanar
-        cop = cop[(cop[:, 0] < len(aug)) & (cop[:, 2] < len(aug))]
-        if len(cop):
-            i, j = int(cop[0, 0]), int(cop[0, 2])
-            if i < m and j < m and np.linalg.norm(aug[i] - aug[j]) <= COINCIDENCE_TOL:
-                raise _coincidence_error(p, i, j)
-            tri = None
+    tri, aug = _triangulate(p, pts)
     if tri is None:
         return _diagram_by_clipping(p, pts, origin, scale, region_poly)
 

@@ -45,7 +45,8 @@ def _partition_or_clear_error(p, region):
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 2**32 - 1), m=st.integers(2, 40), jitter=st.sampled_from([0.0, 1e-16, 1e-15, 1e-14, 1e-12, 1e-9, 1e-6]))
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(2, 40),
+       jitter=st.sampled_from([0.0, 1e-16, 1e-15, 1e-14, 1e-12, 1e-9, 1e-6]))
 def test_nearly_collinear_robots(seed, m, jitter):
     rng = np.random.default_rng(seed)
     region = ConvexPolygon.box(0, 0, 1, 1)
@@ -139,3 +140,20 @@ def test_nearly_collinear_four_robots_where_qhull_reports_its_point_at_infinity(
     np.testing.assert_allclose([c.bounds[0] for c in cells], [0, (p[0, 0] + p[1, 0]) / 2,
                                                               (p[1, 0] + p[2, 0]) / 2, (p[2, 0] + p[3, 0]) / 2],
                                atol=1e-12)
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), m=st.integers(2, 8), horizontal=st.booleans())
+def test_lloyd_and_one_at_a_time_from_collinear_starts(seed, m, horizontal):
+    from mpcc import check_proposition1, lloyd, one_at_a_time_map
+
+    rng = np.random.default_rng(seed)
+    region = ConvexPolygon.box(0, 0, 1, 1)
+    t = np.sort(rng.uniform(0.02, 0.98, m))
+    t[np.diff(t, prepend=-1) < 1e-3] += 1e-3 * np.arange(m)[np.diff(t, prepend=-1) < 1e-3]
+    t = np.clip(t, 0, 1)
+    line = np.column_stack([t, np.full(m, 0.5)]) if horizontal else np.column_stack([t, t])
+    res = lloyd(line, region, iterations=15, tol=0)
+    assert np.isfinite(res.costs).all() and np.all(np.diff(res.costs) <= 1e-12)
+    rep = check_proposition1(one_at_a_time_map(region), line, region, iterations=3 * m)
+    assert {cond for _, _, cond in rep.violations} <= {2}
