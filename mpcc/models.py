@@ -371,25 +371,23 @@ class Model:
         tol : float
             Allowed violation of ``A_x x <= b_x``.
         """
-        x = self._vec(x, self.nx, name)
-        if self.A_x.shape[0]:
-            excess = self.A_x @ x - self.b_x
-            j = int(np.argmax(excess))
-            if excess[j] > tol:
-                raise ValueError(f"{name} = {np.array2string(x, precision=6)} violates state constraint "
-                                 f"row {j} ({self.state_labels[j]}) by {excess[j]:.3g}")
-        return x
+        return self._check_rows(self.A_x, self.b_x, self.state_labels, self._vec(x, self.nx, name),
+                                name, "state", tol)
 
     def validate_input(self, u, name="u", tol=1e-9):
         """Input counterpart of :meth:`validate_state`."""
-        u = self._vec(u, self.nu, name)
-        if self.A_u.shape[0]:
-            excess = self.A_u @ u - self.b_u
+        return self._check_rows(self.A_u, self.b_u, self.input_labels, self._vec(u, self.nu, name),
+                                name, "input", tol)
+
+    @staticmethod
+    def _check_rows(A, b, labels, z, name, kind, tol):
+        if A.shape[0]:
+            excess = A @ z - b
             j = int(np.argmax(excess))
             if excess[j] > tol:
-                raise ValueError(f"{name} = {np.array2string(u, precision=6)} violates input constraint "
-                                 f"row {j} ({self.input_labels[j]}) by {excess[j]:.3g}")
-        return u
+                raise ValueError(f"{name} = {np.array2string(z, precision=6)} violates {kind} constraint "
+                                 f"row {j} ({labels[j]}) by {excess[j]:.3g}")
+        return z
 
     def __getstate__(self):
         # the user's Python callables may be lambdas; the traced CasADi functions
