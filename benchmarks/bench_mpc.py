@@ -107,7 +107,7 @@ def run(steps=60, hold=15, seed=0, horizon=20, repeats=3):
     model, problems = closed_loop_sequence(steps, hold, seed, horizon)
     warm = np.array([k > 0 for _, k, _, _ in problems])
     out = {"problem": "bicycle (7), unit square, N=%d, norm target, steady-state terminal" % horizon,
-           "solves": int(len(problems)), "warm_solves": int(warm.sum())}
+           "solves": len(problems), "warm_solves": int(warm.sum())}
     sols = {}
     for backend in ("ipopt", "fatrop"):
         times, solver_times, sol = solve_sequence(model, problems, backend, horizon, repeats)

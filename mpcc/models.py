@@ -23,10 +23,10 @@ import casadi as ca
 import numpy as np
 
 __all__ = [
-    "Model",
     "Bicycle",
-    "Unicycle",
     "DragDoubleIntegrator",
+    "Model",
+    "Unicycle",
     "box_polytope",
     "check_position_invariance",
 ]

@@ -23,7 +23,7 @@ import numpy as np
 from ._ocp import build_stage_ocp
 from .models import Model
 
-__all__ = ["TrackingMPC", "MPCSolution", "ClosedLoop", "closed_loop"]
+__all__ = ["ClosedLoop", "MPCSolution", "TrackingMPC", "closed_loop"]
 
 TERMINALS = ("steady-state", "ellipsoid", "none")
 TARGET_COSTS = ("norm", "quadratic")
@@ -348,7 +348,6 @@ class TrackingMPC:
 
     def _shift(self, sol):
         """The previous plan moved one step ahead, closed with the terminal law."""
-        m = self.model
         x_last = sol.x_pred[-1]
         u_last = self._terminal_law(x_last, sol.x_bar, sol.u_bar)
         us = np.vstack([sol.u_pred[1:], u_last])

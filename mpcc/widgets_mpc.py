@@ -13,7 +13,7 @@ import numpy as np
 
 from .mpc import ClosedLoop, TrackingMPC, closed_loop
 
-__all__ = ["plot_closed_loop", "plot_margins", "plot_solve_times", "MPCTuningPanel"]
+__all__ = ["MPCTuningPanel", "plot_closed_loop", "plot_margins", "plot_solve_times"]
 
 
 def _axes(ax):

@@ -6,7 +6,13 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mpcc import Bicycle, DragDoubleIntegrator, Model, Unicycle, check_position_invariance
+from mpcc import (
+    Bicycle,
+    DragDoubleIntegrator,
+    Model,
+    Unicycle,
+    check_position_invariance,
+)
 from mpcc.models import box_polytope
 
 
@@ -97,7 +103,7 @@ def test_box_polytope():
 
 
 def test_bad_model_inputs():
-    f = lambda x, u: ca.vertcat(x[0] + u[0], x[1] + u[1])  # noqa: E731
+    f = lambda x, u: ca.vertcat(x[0] + u[0], x[1] + u[1])
     with pytest.raises(ValueError, match="expected nx = 3"):
         Model(f, 3, 2, np.eye(3)[:2])
     with pytest.raises(ValueError, match="C must have 2 columns"):

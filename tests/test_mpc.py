@@ -282,7 +282,8 @@ def test_fatrop_fault_injection_falls_back(bicycle, mpc):
     np.testing.assert_array_equal(sol.u_pred[:-1], good.u_pred[1:])
 
 
-from hypothesis import given, settings, strategies as st  # noqa: E402
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 unit = st.floats(0.02, 0.98)
 

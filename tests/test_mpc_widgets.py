@@ -4,12 +4,17 @@ import matplotlib
 
 matplotlib.use("Agg")
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+import numpy as np
+import pytest
 
-from mpcc import Bicycle, ConvexPolygon, TrackingMPC  # noqa: E402
-from mpcc.mpc import ClosedLoop, closed_loop  # noqa: E402
-from mpcc.widgets_mpc import MPCTuningPanel, plot_closed_loop, plot_margins, plot_solve_times  # noqa: E402
+from mpcc import Bicycle, ConvexPolygon, TrackingMPC
+from mpcc.mpc import ClosedLoop, closed_loop
+from mpcc.widgets_mpc import (
+    MPCTuningPanel,
+    plot_closed_loop,
+    plot_margins,
+    plot_solve_times,
+)
 
 BIKE = Bicycle().with_region(ConvexPolygon.box(0, 0, 1, 1))
 
