@@ -451,7 +451,8 @@ class TrackingMPC:
         if best is not None:
             best.solve_time, best.iterations = total_time, total_iter
             return best
-        return self._fallback(x0, reference, warm_start, "; ".join(statuses), total_time, total_iter)
+        # the status is the word of the main (warm-started) solve; retries only add time
+        return self._fallback(x0, reference, warm_start, statuses[0], total_time, total_iter)
 
     def _attempt(self, z_init, lam_g, lam_x, p, x0, reference):
         """One solve, with IPOPT rescuing a failed fatrop solve; (solution or None, status, time, iters)."""
