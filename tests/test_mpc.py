@@ -301,3 +301,13 @@ def test_any_start_and_reference_in_the_square(mpc, bicycle, px, py, theta, rx, 
     if sol.success:
         assert SQUARE.contains(sol.r_bar, tol=1e-9)
         np.testing.assert_allclose(sol.x_pred[-1], sol.x_bar, atol=1e-7)
+
+
+def test_unicycle_reaches_reference():
+    from mpcc import Unicycle
+
+    model = Unicycle().with_region(SQUARE)
+    states, inputs, sols = closed_loop(TrackingMPC(model), [0.2, 0.8, 0.0], [0.7, 0.3], 50)
+    assert all(s.success for s in sols)
+    assert np.linalg.norm(states[-1, :2] - [0.7, 0.3]) < 1e-3
+    assert model.state_violation(states).max() <= 1e-9 and model.input_violation(inputs).max() <= 1e-9
