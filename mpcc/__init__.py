@@ -60,6 +60,7 @@ _EXPORTS = {
     "FleetResult": "fleet",
     "reference_gate": "fleet",
     "reproduce_paper": "paper",
+    "paper_setup": "paper",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]
