@@ -55,7 +55,7 @@ def build_parser():
     bench = sub.add_parser("bench", help="run benchmarks/bench_*.py and write bench.json")
     bench.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
     bench.add_argument("--benchmarks", type=pathlib.Path, default=None,
-                       help="directory of bench_*.py scripts (default: ./benchmarks)")
+                       help="directory of bench_*.py scripts (default: the repository's benchmarks/)")
     bench.add_argument("--quiet", action="store_true", help="less output")
     return parser
 
@@ -105,7 +105,11 @@ def bench(out, benchmarks=None, quiet=False):
     """Import every ``bench_*.py`` in ``benchmarks`` and collect its ``run()`` into bench.json."""
     from .fleet import _jsonable, package_versions
 
-    directory = pathlib.Path(benchmarks) if benchmarks is not None else pathlib.Path("benchmarks")
+    if benchmarks is None:
+        # the repository's benchmarks/ (editable install), else ./benchmarks
+        beside = pathlib.Path(__file__).resolve().parent.parent / "benchmarks"
+        benchmarks = beside if beside.is_dir() else pathlib.Path("benchmarks")
+    directory = pathlib.Path(benchmarks)
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
     report = {
