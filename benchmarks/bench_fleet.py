@@ -37,9 +37,11 @@ from __future__ import annotations
 
 import argparse
 import copy
+import hashlib
 import json
 import os
 import platform
+import subprocess
 import sys
 import time
 
@@ -227,17 +229,65 @@ def fleet_setup(M, seed=0):
     return mpcc.ConvexPolygon.box(0.0, 0.0, side, side), x0
 
 
-def _run_fleet(M, iterations, backend, parallel, seed, horizon):
-    """One timed fleet run; per-iteration wall times of iterations 1..K-1 and the result."""
+def _fleet_worker(M, iterations, backend, parallel, seed, horizon):
+    """Child-process side of :func:`_run_fleet`: one fleet run, one JSON line per event on stdout."""
     region, x0 = fleet_setup(M, seed)
-    stamps = []
-    t0 = time.perf_counter()
+
+    def emit(**record):
+        sys.stdout.write(json.dumps(record) + "\n")
+        sys.stdout.flush()
+
+    emit(event="start", t=time.perf_counter())
     res = mpcc.simulate_mpcc(mpcc.Bicycle(), x0, region, iterations=iterations, horizon=horizon,
                              backend=backend, progress=False, parallel=parallel,
-                             callback=lambda k, view: stamps.append(time.perf_counter()),
+                             callback=lambda k, view: emit(event="iteration", k=k,
+                                                           t=time.perf_counter()),
                              **copy.deepcopy(PAPER_MPC_OPTIONS))
-    total = time.perf_counter() - t0
-    return np.diff(stamps), total, res
+    t_end = time.perf_counter()
+    solve_times = np.asarray(res.solve_times)
+    statuses = np.asarray(res.statuses).ravel()
+    emit(event="done", t=t_end,
+         solver_s_per_iteration=solve_times.sum(axis=1).tolist(),
+         solve_ms=(1e3 * solve_times[1:]).ravel().tolist(),
+         partition_ms=[1e3 * v for v in _partition_time(np.asarray(res.positions[-1]), region)],
+         solver_failures=int((~np.asarray(res.success)).sum()),
+         rescued_by_ipopt=int(sum("ipopt:" in str(w) for w in statuses)),
+         updates=int(np.asarray(res.updated).sum()),
+         initial_cost=float(res.costs[0]), final_cost=float(res.costs[-1]),
+         states_sha256=hashlib.sha256(np.ascontiguousarray(res.states).tobytes()).hexdigest())
+
+
+def _run_fleet(M, iterations, backend, parallel, seed, horizon, timeout):
+    """One fleet run in a child process, killed after ``timeout`` seconds.
+
+    A child process because a solver call that never returns (seen with fatrop
+    1.1.8 on some warm-started problems) must not hang the whole benchmark: the
+    iterations finished before the kill are still timed and the hang is
+    reported with the iteration it happened in.
+
+    Returns
+    -------
+    dict
+        ``iteration_s`` (wall times of iterations 1..K'-1, K' the iterations
+        finished), ``completed`` iterations, ``hung`` (bool) and, for a finished
+        run, the ``done`` record of :func:`_fleet_worker`.
+    """
+    cmd = [sys.executable, os.path.abspath(__file__), "--fleet-worker",
+           json.dumps([M, iterations, backend, parallel, seed, horizon])]
+    hung = False
+    try:
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        text, err = proc.stdout, proc.stderr
+        if proc.returncode != 0:
+            raise RuntimeError(f"fleet run M={M} parallel={parallel} failed:\n{err[-2000:]}")
+    except subprocess.TimeoutExpired as exc:
+        hung = True
+        text = exc.stdout.decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
+    records = [json.loads(line) for line in text.splitlines() if line.startswith("{")]
+    stamps = [r["t"] for r in records if r["event"] == "iteration"]
+    done = next((r for r in records if r["event"] == "done"), None)
+    return {"iteration_s": np.diff(stamps).tolist(), "completed": len(stamps), "hung": hung,
+            "done": done}
 
 
 def _partition_time(positions, region, repeats=5):
@@ -249,7 +299,7 @@ def _partition_time(positions, region, repeats=5):
     return out
 
 
-def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, horizon=20):
+def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, horizon=20, timeout=60.0):
     """Time one iteration of Algorithm 1 for fleets of bicycles, serial and parallel.
 
     Parameters
@@ -266,30 +316,40 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
         Seed of the initial positions.
     horizon : int
         MPC horizon N.
+    timeout : float
+        Seconds after which a run is killed as hung (each run is a child process).
+        After a hang at iteration k, the later runs of that M stop after the k
+        iterations that finished, so the same iterations are timed in every mode.
 
     Returns
     -------
     dict
         ``sizes`` (per M: ``iteration_ms`` median/p95, ``per_robot_ms``,
         ``solver_ms_per_iteration``, ``solver_share``, ``partition_ms``,
-        ``solver_failures``, ``rescued_by_ipopt``, costs, and for the parallel map
-        ``parallel_iteration_ms``, ``parallel_speedup``, ``parallel_bit_identical``),
-        ``exponent`` (least-squares a of median time ~ M^a), ``growth``.
+        ``solver_failures``, ``rescued_by_ipopt``, costs, ``hangs``, and for the
+        parallel map ``parallel_iteration_ms``, ``parallel_speedup``,
+        ``parallel_bit_identical``), ``exponent`` (least-squares a of median
+        time ~ M^a), ``growth``.
     """
     if iterations < 2:
         raise ValueError(f"iterations must be >= 2 (iteration 0 is not timed), got {iterations}")
     backend = _fast_backend()
     modes = [None] + ([parallel] if parallel else [])
     times = {(M, p): [] for M in sizes for p in modes}
-    totals = {(M, p): [] for M in sizes for p in modes}
-    results = {}
+    done = {}
+    hangs = {M: [] for M in sizes}
+    K = {M: iterations for M in sizes}
     for rep in range(repeats):
         for M in sizes:
             for p in (modes if rep % 2 == 0 else modes[::-1]):
-                dt, total, res = _run_fleet(M, iterations, backend, p, seed, horizon)
-                times[(M, p)].extend(dt.tolist())
-                totals[(M, p)].append(total)
-                results[(M, p)] = res
+                run_ = _run_fleet(M, K[M], backend, p, seed, horizon, timeout)
+                times[(M, p)].extend(run_["iteration_s"])
+                if run_["hung"]:
+                    hangs[M].append({"repeat": rep, "parallel": p, "hung_in_iteration": run_["completed"],
+                                     "iterations_requested": K[M], "killed_after_s": timeout})
+                    K[M] = max(2, run_["completed"])
+                elif run_["done"] is not None:
+                    done[(M, p)] = run_["done"]
     out = {"backend": backend, "horizon": horizon, "iterations_per_run": iterations,
            "repeats": repeats, "seed": seed, "area_per_robot": AREA_PER_ROBOT,
            "square_side": {str(M): float(np.sqrt(M * AREA_PER_ROBOT)) for M in sizes},
@@ -299,42 +359,42 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
                     "partition, gate, bookkeeping; no solver build, no cold iteration 0",
            "sizes": {}}
     for M in sizes:
-        res = results[(M, None)]
-        region, _ = fleet_setup(M, seed)
-        solver = np.asarray(res.solve_times)[1:].sum(axis=1)
+        if not times[(M, None)]:
+            out["sizes"][str(M)] = {"error": "no iteration timed", "hangs": hangs[M]}
+            continue
         it = _stats(times[(M, None)], 1e3)
-        statuses = np.asarray(res.statuses).ravel()
-        entry = {
-            "iteration_ms": it,
-            "per_robot_ms": it["median"] / M,
-            "run_total_s": _stats(totals[(M, None)]),
-            "solver_ms_per_iteration": _stats(solver, 1e3),
-            "solver_share": float(np.median(solver) * 1e3 / it["median"]),
-            "solve_ms": _stats(np.asarray(res.solve_times)[1:].ravel(), 1e3),
-            "partition_ms": _stats(_partition_time(np.asarray(res.positions[-1]), region), 1e3),
-            "solver_failures": int((~np.asarray(res.success)).sum()),
-            "rescued_by_ipopt": int(sum("ipopt:" in str(w) for w in statuses)),
-            "updates": int(np.asarray(res.updated).sum()),
-            "initial_cost": float(res.costs[0]),
-            "final_cost": float(res.costs[-1]),
-            "initial_cost_per_robot": float(res.costs[0]) / M,
-            "final_cost_per_robot": float(res.costs[-1]) / M,
-        }
-        if parallel:
-            pres = results[(M, parallel)]
+        entry = {"iteration_ms": it, "per_robot_ms": it["median"] / M, "hangs": hangs[M],
+                 "iterations_timed_per_run": K[M] - 1}
+        d = done.get((M, None))
+        if d is not None:
+            solver = np.asarray(d["solver_s_per_iteration"][1:])
+            entry.update({
+                "solver_ms_per_iteration": _stats(solver, 1e3),
+                "solver_share": float(np.median(solver) * 1e3 / it["median"]),
+                "solve_ms": _stats(d["solve_ms"]),
+                "partition_ms": _stats(d["partition_ms"]),
+                **{k: d[k] for k in ("solver_failures", "rescued_by_ipopt", "updates",
+                                     "initial_cost", "final_cost")},
+                "initial_cost_per_robot": d["initial_cost"] / M,
+                "final_cost_per_robot": d["final_cost"] / M,
+            })
+        if parallel and times[(M, parallel)]:
             pit = _stats(times[(M, parallel)], 1e3)
             entry["parallel_threads"] = int(min(parallel, M))
             entry["parallel_iteration_ms"] = pit
             entry["parallel_speedup"] = it["median"] / pit["median"]
-            entry["parallel_bit_identical"] = bool(np.array_equal(res.states, pres.states))
+            pd = done.get((M, parallel))
+            if d is not None and pd is not None:
+                entry["parallel_bit_identical"] = d["states_sha256"] == pd["states_sha256"]
         out["sizes"][str(M)] = entry
-    med = np.array([out["sizes"][str(M)]["iteration_ms"]["median"] for M in sizes])
-    if len(sizes) >= 2:
-        a, _ = np.polyfit(np.log(np.asarray(sizes, float)), np.log(med), 1)
+    timed = [M for M in sizes if "iteration_ms" in out["sizes"][str(M)]]
+    med = np.array([out["sizes"][str(M)]["iteration_ms"]["median"] for M in timed])
+    if len(timed) >= 2:
+        a, _ = np.polyfit(np.log(np.asarray(timed, float)), np.log(med), 1)
         out["exponent"] = float(a)
-        out["growth"] = {f"{sizes[j + 1]}/{sizes[j]}": {"time_ratio": float(med[j + 1] / med[j]),
-                                                         "linear_would_be": sizes[j + 1] / sizes[j]}
-                         for j in range(len(sizes) - 1)}
+        out["growth"] = {f"{timed[j + 1]}/{timed[j]}": {"time_ratio": float(med[j + 1] / med[j]),
+                                                         "linear_would_be": timed[j + 1] / timed[j]}
+                         for j in range(len(timed) - 1)}
     out["cpu_count"] = os.cpu_count()
     return out
 
@@ -396,10 +456,13 @@ def run(quick=None):
     sizes = fl["sizes"]
     largest = max(sizes, key=int)
     entry = sizes[largest]
+    timed = "iteration_ms" in entry
     targets["4_fleet_iteration_ms"] = {
-        "M": int(largest), "measured": entry["iteration_ms"]["median"],
-        "p95": entry["iteration_ms"]["p95"], "target": TARGETS["fleet100_iteration_ms"],
-        "met": int(largest) == 100 and entry["iteration_ms"]["median"] <= TARGETS["fleet100_iteration_ms"]}
+        "M": int(largest), "measured": entry["iteration_ms"]["median"] if timed else None,
+        "p95": entry["iteration_ms"]["p95"] if timed else None,
+        "target": TARGETS["fleet100_iteration_ms"], "hangs": entry.get("hangs"),
+        "met": bool(timed and int(largest) == 100 and not entry.get("hangs")
+                    and entry["iteration_ms"]["median"] <= TARGETS["fleet100_iteration_ms"])}
     if "exponent" in fl:
         targets["4_growth_exponent"] = {"measured": fl["exponent"], "target": "about 1 (linear)",
                                         "met": bool(abs(fl["exponent"] - 1.0) <= 0.2)}
@@ -410,7 +473,7 @@ def run(quick=None):
             "baseline": "serial run, same M, same repeat", "serial_median_ms": entry["iteration_ms"]["median"],
             "parallel_median_ms": entry["parallel_iteration_ms"]["median"],
             "parallel_p95_ms": entry["parallel_iteration_ms"]["p95"],
-            "bit_identical": entry["parallel_bit_identical"]}
+            "bit_identical": entry.get("parallel_bit_identical")}
     out["targets"] = targets
     return out
 
@@ -419,6 +482,10 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", default=None,
                     help="smoke-test sizes (also MPCC_FAST=1)")
+    ap.add_argument("--fleet-worker", default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.fleet_worker is not None:
+        _fleet_worker(*json.loads(args.fleet_worker))
+        sys.exit(0)
     json.dump(run(quick=args.quick), sys.stdout, indent=2)
     print()
