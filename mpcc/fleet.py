@@ -25,7 +25,6 @@ import time
 import zipfile
 from dataclasses import dataclass, field
 from importlib import metadata as _importlib_metadata
-from typing import Any
 
 import numpy as np
 
@@ -379,7 +378,7 @@ class FleetResult:
         if reg.ndim != 2 or reg.shape[1] != 2 or reg.shape[0] < 3 or not np.all(np.isfinite(reg)):
             raise ValueError(f"region must be finite (n >= 3, 2) vertices, got shape {reg.shape}")
         if not isinstance(self.metadata, dict):
-            raise ValueError("metadata must be a dict")
+            raise ValueError("metadata must be a dict")  # noqa: TRY004 -- a damaged file, not a caller error
 
     def truncated(self, iterations):
         """The first ``iterations`` iterations of this run as a new result."""
@@ -826,7 +825,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
 
 def _check_int(value, name, minimum):
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")  # noqa: TRY004
     if value < minimum:
         raise ValueError(f"{name} must be >= {minimum}, got {value}")
     return int(value)

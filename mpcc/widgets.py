@@ -105,7 +105,7 @@ def fleet_explorer(result, density=None):
             rows.append(f"H(p({k})) = {result.costs[k]:.6f}")
             info.value = "<br>".join(html.escape(r) for r in rows)
             _set_message(message, "")
-        except Exception as exc:  # a panel shows, it does not raise
+        except Exception as exc:  # noqa: BLE001 -- a panel shows errors, it does not raise
             _set_message(message, f"cannot show iteration: {exc}")
 
     for c in (k_slider, show_pred, show_ref):
@@ -239,7 +239,7 @@ def rerun_panel(positions=None, robots=4, horizon=20, iterations=40, density="un
             res = simulate_mpcc(setup.model, x0, setup.region, density=dens, iterations=K,
                                 horizon=N, backend=backend, progress=False,
                                 **PAPER_MPC_OPTIONS)
-        except Exception as exc:  # invalid input (or a failed run) is a message, not a crash
+        except Exception as exc:  # noqa: BLE001 -- invalid input (or a failed run) is a message
             _set_message(message, str(exc))
             return
         state["result"] = res

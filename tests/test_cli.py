@@ -102,5 +102,5 @@ def test_bench_hook(tmp_path):
 
 def test_python_dash_m_entry_point():
     done = subprocess.run([sys.executable, "-m", "mpcc", "reproduce", "--iterations", "x"],
-                          capture_output=True, text=True)
+                          capture_output=True, text=True, check=False)
     assert done.returncode == 2 and "--out" in done.stderr

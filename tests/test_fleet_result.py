@@ -141,8 +141,7 @@ def test_inconsistent_shape(tmp_path):
         FleetResult.load(path)
 
 
-def test_non_finite_value(tmp_path):
-    path = tmp_path / "run.npz"
+def test_non_finite_value():
     r = make_result()
     r.states[2, 1, 3] = np.nan
     with pytest.raises(ValueError, match=r"states\[2, 1, 3\] is not finite"):

@@ -4,8 +4,15 @@ import numpy as np
 import pytest
 
 import mpcc
-from mpcc import Bicycle, ConvexPolygon, FleetResult, coverage_cost, reference_gate, simulate_mpcc
-from mpcc.paper import PAPER_MPC_OPTIONS, paper_setup
+from mpcc import (
+    Bicycle,
+    ConvexPolygon,
+    FleetResult,
+    coverage_cost,
+    reference_gate,
+    simulate_mpcc,
+)
+from mpcc.paper import paper_setup
 
 K, N = 6, 8
 
@@ -181,21 +188,21 @@ def test_unknown_option_is_type_error(setup):
 @pytest.mark.parametrize(
     "change, match",
     [
-        (dict(x0=np.zeros((4, 3))), "columns"),
-        (dict(x0=np.zeros(4)), r"\(M, nx\)"),
-        (dict(x0=np.zeros((0, 4))), r"M >= 1"),
-        (dict(iterations=-1), "iterations"),
-        (dict(iterations=2.5), "iterations"),
-        (dict(horizon=0), "horizon"),
-        (dict(checkpoint_every=0), "checkpoint_every"),
-        (dict(model="bicycle"), "not an mpcc Model"),
-        (dict(robot_options=[None]), "one entry per robot"),
-        (dict(parallel=-2), "parallel"),
+        ({"x0": np.zeros((4, 3))}, "columns"),
+        ({"x0": np.zeros(4)}, r"\(M, nx\)"),
+        ({"x0": np.zeros((0, 4))}, r"M >= 1"),
+        ({"iterations": -1}, "iterations"),
+        ({"iterations": 2.5}, "iterations"),
+        ({"horizon": 0}, "horizon"),
+        ({"checkpoint_every": 0}, "checkpoint_every"),
+        ({"model": "bicycle"}, "not an mpcc Model"),
+        ({"robot_options": [None]}, "one entry per robot"),
+        ({"parallel": -2}, "parallel"),
     ],
 )
 def test_bad_arguments(setup, change, match):
-    kw = dict(model=setup.model, x0=setup.x0, region=setup.region, iterations=1, horizon=N,
-              progress=False)
+    kw = {"model": setup.model, "x0": setup.x0, "region": setup.region, "iterations": 1, "horizon": N,
+              "progress": False}
     kw.update(change)
     with pytest.raises(ValueError, match=match):
         simulate_mpcc(**kw)

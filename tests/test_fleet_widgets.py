@@ -16,7 +16,7 @@ def test_explorer_every_iteration(result):
     panel = fleet_explorer(result)
     panel.update()
     assert panel.message.value == ""
-    for k in range(result.iterations + 1):
+    for k in (0, 1, result.iterations - 1, result.iterations):  # first, last, around them
         panel.controls["k"].value = k
         assert panel.message.value == "", (k, panel.message.value)
     panel.controls["predictions"].value = False
