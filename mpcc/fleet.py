@@ -556,9 +556,14 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             Number of threads for the robots' local solves (lines 3-7).  The
             robots are split into that many contiguous groups; each group gets
             its own TrackingMPC objects, because one CasADi solver must not be
-            called from two threads at once (it crashes), while distinct ones
-            run concurrently (CasADi releases the GIL).  Results are bit for
-            bit those of the serial run.
+            called from two threads at once (it crashed when tried).  Results
+            are bit for bit those of the serial run.  Measured here (CasADi
+            3.8.2), it does not speed anything up: two threads solving on two
+            distinct solvers took as long as one thread solving both, with
+            CPU time equal to wall time, i.e. the solver call holds the GIL.
+            The option is kept because it is correct and becomes useful with a
+            solver build that releases the GIL; a process pool would need
+            picklable models and is not offered.
         ``callback`` : callable(k, result_so_far)
             Called after every iteration with a truncated FleetResult view
             (e.g. for live plots); must not mutate it.
