@@ -103,3 +103,15 @@ def test_damaged_checkpoint_is_a_clear_error(setup, tmp_path):
     with pytest.raises(ValueError, match="damaged or truncated"):
         simulate_mpcc(setup.model, setup.x0, setup.region, iterations=2, horizon=N,
                       backend="ipopt", progress=False, checkpoint=path, **setup.mpc_options)
+
+
+def test_a_finished_run_extends_from_its_checkpoint(setup, uninterrupted, tmp_path):
+    path = tmp_path / "ck.npz"
+    first = simulate_mpcc(setup.model, setup.x0, setup.region, iterations=4, horizon=N,
+                          backend="ipopt", progress=False, checkpoint=path, checkpoint_every=100,
+                          **setup.mpc_options)
+    assert FleetResult.load(path).metadata["complete"]
+    assert_bit_identical(uninterrupted.truncated(4), first)
+    longer = run(setup, checkpoint=path)  # K = 10 iterations: continues from 4
+    assert longer.metadata["resumed_from"] == 4
+    assert_bit_identical(uninterrupted, longer)
