@@ -241,7 +241,8 @@ def _fleet_worker(M, iterations, backend, parallel, seed, horizon):
     res = mpcc.simulate_mpcc(mpcc.Bicycle(), x0, region, iterations=iterations, horizon=horizon,
                              backend=backend, progress=False, parallel=parallel,
                              callback=lambda k, view: emit(event="iteration", k=k,
-                                                           t=time.perf_counter()),
+                                                           t=time.perf_counter(),
+                                                           cpu=time.process_time()),
                              **copy.deepcopy(PAPER_MPC_OPTIONS))
     t_end = time.perf_counter()
     solve_times = np.asarray(res.solve_times)
@@ -285,9 +286,12 @@ def _run_fleet(M, iterations, backend, parallel, seed, horizon, timeout):
         text = exc.stdout.decode() if isinstance(exc.stdout, bytes) else (exc.stdout or "")
     records = [json.loads(line) for line in text.splitlines() if line.startswith("{")]
     stamps = [r["t"] for r in records if r["event"] == "iteration"]
+    cpu = [r["cpu"] for r in records if r["event"] == "iteration"]
     done = next((r for r in records if r["event"] == "done"), None)
     return {"iteration_s": np.diff(stamps).tolist(), "completed": len(stamps), "hung": hung,
-            "done": done}
+            "done": done,
+            "cpu_s": cpu[-1] - cpu[0] if len(cpu) > 1 else 0.0,
+            "wall_s": stamps[-1] - stamps[0] if len(stamps) > 1 else 0.0}
 
 
 def _partition_time(positions, region, repeats=5):
@@ -328,7 +332,7 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
         ``solver_ms_per_iteration``, ``solver_share``, ``partition_ms``,
         ``solver_failures``, ``rescued_by_ipopt``, costs, ``hangs``, and for the
         parallel map ``parallel_iteration_ms``, ``parallel_speedup``,
-        ``parallel_bit_identical``), ``exponent`` (least-squares a of median
+        ``parallel_bit_identical``, ``parallel_cpu_over_wall``), ``exponent`` (least-squares a of median
         time ~ M^a), ``growth``.
     """
     if iterations < 2:
@@ -336,6 +340,7 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
     backend = _fast_backend()
     modes = [None] + ([parallel] if parallel else [])
     times = {(M, p): [] for M in sizes for p in modes}
+    cpu_wall = {(M, p): [0.0, 0.0] for M in sizes for p in modes}
     done = {}
     hangs = {M: [] for M in sizes}
     K = {M: iterations for M in sizes}
@@ -344,6 +349,8 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
             for p in (modes if rep % 2 == 0 else modes[::-1]):
                 run_ = _run_fleet(M, K[M], backend, p, seed, horizon, timeout)
                 times[(M, p)].extend(run_["iteration_s"])
+                cpu_wall[(M, p)][0] += run_["cpu_s"]
+                cpu_wall[(M, p)][1] += run_["wall_s"]
                 if run_["hung"]:
                     hangs[M].append({"repeat": rep, "parallel": p, "hung_in_iteration": run_["completed"],
                                      "iterations_requested": K[M], "killed_after_s": timeout})
@@ -363,7 +370,9 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
             out["sizes"][str(M)] = {"error": "no iteration timed", "hangs": hangs[M]}
             continue
         it = _stats(times[(M, None)], 1e3)
+        c, w = cpu_wall[(M, None)]
         entry = {"iteration_ms": it, "per_robot_ms": it["median"] / M, "hangs": hangs[M],
+                 "cpu_over_wall": c / w if w > 0 else None,
                  "iterations_timed_per_run": K[M] - 1}
         d = done.get((M, None))
         if d is not None:
@@ -383,6 +392,10 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
             entry["parallel_threads"] = int(min(parallel, M))
             entry["parallel_iteration_ms"] = pit
             entry["parallel_speedup"] = it["median"] / pit["median"]
+            c, w = cpu_wall[(M, parallel)]
+            # CPU time over wall time of the timed iterations: about 1 means the threads
+            # did not run at the same time (the solver call holds the GIL)
+            entry["parallel_cpu_over_wall"] = c / w if w > 0 else None
             pd = done.get((M, parallel))
             if d is not None and pd is not None:
                 entry["parallel_bit_identical"] = d["states_sha256"] == pd["states_sha256"]
@@ -473,7 +486,9 @@ def run(quick=None):
             "baseline": "serial run, same M, same repeat", "serial_median_ms": entry["iteration_ms"]["median"],
             "parallel_median_ms": entry["parallel_iteration_ms"]["median"],
             "parallel_p95_ms": entry["parallel_iteration_ms"]["p95"],
-            "bit_identical": entry.get("parallel_bit_identical")}
+            "bit_identical": entry.get("parallel_bit_identical"),
+            "serial_cpu_over_wall": entry.get("cpu_over_wall"),
+            "parallel_cpu_over_wall": entry.get("parallel_cpu_over_wall")}
     out["targets"] = targets
     return out
 

@@ -6,10 +6,11 @@ time (or, with ``--pyinstrument``, as a pyinstrument call tree):
 * ``reproduction``: one whole ``mpcc.reproduce_paper(iterations=100)`` with the
   fast backend (solver build included, imports done before), the run that
   target 2 times;
-* ``fleet``: exactly ONE warm iteration (iteration 1) of Algorithm 1 for the
-  M = 100 fleet of ``bench_fleet.py``.  The profiler is switched on and off from
-  ``simulate_mpcc``'s callback at the ends of iterations 0 and 1, so neither the
-  solver build nor the cold iteration 0 is in it.
+* ``fleet``: the warm iterations 1..n (``--fleet-iterations n``, default 1: exactly
+  one iteration) of Algorithm 1 for the M = 100 fleet of ``bench_fleet.py``.  The
+  profiler is switched on and off from ``simulate_mpcc``'s callback at the ends
+  of iterations 0 and n, so neither the solver build nor the cold iteration 0
+  is in it.
 
 ``python benchmarks/profile_reproduction.py [--which reproduction|fleet|both]
 [--lines 15] [--pyinstrument]``.  Not part of ``make bench`` (it is not a
@@ -75,8 +76,8 @@ def profile_reproduction(lines=15, use_pyinstrument=False, iterations=100):
     return f"# reproduce_paper(iterations={iterations}, backend={backend!r})\n" + prof.report(lines)
 
 
-def profile_fleet_iteration(M=100, lines=15, use_pyinstrument=False, seed=0):
-    """Profile of iteration 1 (warm) of the M-robot fleet; returns the report text."""
+def profile_fleet_iteration(M=100, lines=15, use_pyinstrument=False, seed=0, iterations=1):
+    """Profile of iterations 1..``iterations`` (warm) of the M-robot fleet; returns the report text."""
     backend = default_backend()
     region, x0 = fleet_setup(M, seed)
     prof = _Profiler(use_pyinstrument)
@@ -84,12 +85,13 @@ def profile_fleet_iteration(M=100, lines=15, use_pyinstrument=False, seed=0):
     def callback(k, view):
         if k == 0:
             prof.start()
-        elif k == 1:
+        elif k == iterations:
             prof.stop()
 
-    mpcc.simulate_mpcc(mpcc.Bicycle(), x0, region, iterations=2, horizon=20, backend=backend,
+    mpcc.simulate_mpcc(mpcc.Bicycle(), x0, region, iterations=iterations + 1, horizon=20, backend=backend,
                        progress=False, callback=callback, **copy.deepcopy(PAPER_MPC_OPTIONS))
-    return f"# one iteration (k = 1) of Algorithm 1, M = {M}, backend={backend!r}\n" + prof.report(lines)
+    return (f"# iterations k = 1..{iterations} of Algorithm 1, M = {M}, backend={backend!r}\n"
+            + prof.report(lines))
 
 
 if __name__ == "__main__":
@@ -97,9 +99,11 @@ if __name__ == "__main__":
     ap.add_argument("--which", choices=("reproduction", "fleet", "both"), default="both")
     ap.add_argument("--lines", type=int, default=15)
     ap.add_argument("--M", type=int, default=100)
+    ap.add_argument("--fleet-iterations", type=int, default=1)
     ap.add_argument("--pyinstrument", action="store_true")
     args = ap.parse_args()
     if args.which in ("reproduction", "both"):
         print(profile_reproduction(args.lines, args.pyinstrument))
     if args.which in ("fleet", "both"):
-        print(profile_fleet_iteration(args.M, args.lines, args.pyinstrument))
+        print(profile_fleet_iteration(args.M, args.lines, args.pyinstrument,
+                                      iterations=args.fleet_iterations))
