@@ -356,7 +356,7 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
                                      "iterations_requested": K[M], "killed_after_s": timeout})
                     K[M] = max(2, run_["completed"])
                 elif run_["done"] is not None:
-                    done[(M, p)] = run_["done"]
+                    done[(M, p)] = {**run_["done"], "iteration_s": run_["iteration_s"]}
     out = {"backend": backend, "horizon": horizon, "iterations_per_run": iterations,
            "repeats": repeats, "seed": seed, "area_per_robot": AREA_PER_ROBOT,
            "square_side": {str(M): float(np.sqrt(M * AREA_PER_ROBOT)) for M in sizes},
@@ -379,7 +379,8 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
             solver = np.asarray(d["solver_s_per_iteration"][1:])
             entry.update({
                 "solver_ms_per_iteration": _stats(solver, 1e3),
-                "solver_share": float(np.median(solver) * 1e3 / it["median"]),
+                # same run, same iterations: solver time over loop time
+                "solver_share": float(solver.sum() / np.sum(d["iteration_s"])),
                 "solve_ms": _stats(d["solve_ms"]),
                 "partition_ms": _stats(d["partition_ms"]),
                 **{k: d[k] for k in ("solver_failures", "rescued_by_ipopt", "updates",
