@@ -277,7 +277,7 @@ def _run_fleet(M, iterations, backend, parallel, seed, horizon, timeout):
            json.dumps([M, iterations, backend, parallel, seed, horizon])]
     hung = False
     try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+        proc = subprocess.run(cmd, check=False, capture_output=True, text=True, timeout=timeout)
         text, err = proc.stdout, proc.stderr
         if proc.returncode != 0:
             raise RuntimeError(f"fleet run M={M} parallel={parallel} failed:\n{err[-2000:]}")

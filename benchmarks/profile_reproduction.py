@@ -31,7 +31,7 @@ import mpcc
 from mpcc.paper import PAPER_MPC_OPTIONS, default_backend
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from bench_fleet import fleet_setup  # noqa: E402  (sibling script, not a package)
+from bench_fleet import fleet_setup  # sibling script, not a package
 
 
 class _Profiler:
