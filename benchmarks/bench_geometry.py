@@ -105,7 +105,7 @@ def _quadrature_accuracy():
     return {"max_relative_error": worst, "target": 1e-8, "sigma_min_over_diameter": 0.1}
 
 
-def run(repeats=31, seed=0):
+def run(repeats=31, seed=0, quick=False):
     """Run every geometry figure of issue 5 target 3.
 
     Parameters
@@ -114,11 +114,15 @@ def run(repeats=31, seed=0):
         Timed repetitions per measurement (medians and p95 over these).
     seed : int
         Seed of the random robot positions.
+    quick : bool
+        Smoke test (3 repeats): figures not comparable with the targets.
 
     Returns
     -------
     dict
     """
+    if quick:
+        repeats = 3
     rng = np.random.default_rng(seed)
     mpcc.centroids(rng.random((1000, 2)), UNIT)   # warm imports and caches
     mpcc.centroids(rng.random((1000, 2)), UNIT, MIXTURE)
@@ -137,7 +141,33 @@ def run(repeats=31, seed=0):
     out["lloyd_paper_start"] = {"initial_cost": float(res.costs[0]), "final_cost": float(res.costs[-1]),
                                 "optimal_cost": 1 / 24, "iterations": res.iterations,
                                 "converged": bool(res.converged)}
+    out["targets"] = _targets(out)
     return out
+
+
+def _targets(out):
+    """Issue 5 target 3 in the common ``{measured, target, baseline..., met}`` form."""
+    targets = {}
+    for key in ("uniform_1000", "uniform_10000"):
+        fig = out[key]
+        ok = fig["ratio_median"] <= fig["target_ratio"] and fig["max_abs_error_vs_clipping"] <= 1e-9
+        targets[f"3_centroids_{key}_ratio"] = {
+            "measured": fig["ratio_median"], "target": fig["target_ratio"],
+            "median_ms": 1e3 * fig["centroids"]["median_s"], "p95_ms": 1e3 * fig["centroids"]["p95_s"],
+            "baseline": "scipy.spatial.Delaunay on the same points",
+            "baseline_median_ms": 1e3 * fig["delaunay"]["median_s"],
+            "baseline_p95_ms": 1e3 * fig["delaunay"]["p95_s"],
+            "max_abs_error_vs_clipping": fig["max_abs_error_vs_clipping"], "met": bool(ok)}
+    fig = out["mixture_1000"]
+    targets["3_mixture_1000_ratio"] = {
+        "measured": fig["ratio_median"], "target": fig["target_ratio"],
+        "median_ms": 1e3 * fig["gaussian_mixture"]["median_s"],
+        "p95_ms": 1e3 * fig["gaussian_mixture"]["p95_s"],
+        "baseline": "uniform-density centroids, same points",
+        "baseline_median_ms": 1e3 * fig["uniform"]["median_s"],
+        "baseline_p95_ms": 1e3 * fig["uniform"]["p95_s"],
+        "met": bool(fig["ratio_median"] <= fig["target_ratio"])}
+    return targets
 
 
 if __name__ == "__main__":

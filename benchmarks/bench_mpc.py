@@ -80,7 +80,7 @@ def solve_sequence(model, problems, backend, horizon=20, repeats=1):
     return best_times, best_solver, sols
 
 
-def run(steps=60, hold=15, seed=0, horizon=20, repeats=3):
+def run(steps=60, hold=15, seed=0, horizon=20, repeats=3, quick=False):
     """Median and p95 per-robot solve time of IPOPT and fatrop on the same sequence.
 
     Parameters
@@ -94,6 +94,8 @@ def run(steps=60, hold=15, seed=0, horizon=20, repeats=3):
     horizon : int
     repeats : int
         Each sequence is solved this many times; per-solve minimum is kept (noise).
+    quick : bool
+        Smoke test (20 steps, one repeat): figures not comparable with the targets.
 
     Returns
     -------
@@ -104,6 +106,8 @@ def run(steps=60, hold=15, seed=0, horizon=20, repeats=3):
         large reference jump the two solvers can end in different local minima),
         failure counts, iteration medians, solver-only median times, machine info.
     """
+    if quick:
+        steps, repeats = 20, 1
     model, problems = closed_loop_sequence(steps, hold, seed, horizon)
     warm = np.array([k > 0 for _, k, _, _ in problems])
     out = {"problem": "bicycle (7), unit square, N=%d, norm target, steady-state terminal" % horizon,
@@ -127,8 +131,15 @@ def run(steps=60, hold=15, seed=0, horizon=20, repeats=3):
     d = np.array([np.max(np.abs(a.u0 - b.u0)) for a, b in zip(sols["ipopt"], sols["fatrop"])])
     out["median_u0_difference"] = float(np.median(d))
     out["fraction_u0_agree_1e-6"] = float(np.mean(d < 1e-6))
-    out["targets"] = {"fatrop_median_le_1ms": out["fatrop_median_ms"] <= 1.0,
-                      "ratio_le_0.35": out["ratio_median"] <= 0.35}
+    out["targets"] = {
+        "1_fast_solve_median_ms": {"measured": out["fatrop_median_ms"], "target": 1.0,
+                                   "p95_ms": out["fatrop_p95_ms"],
+                                   "met": bool(out["fatrop_median_ms"] <= 1.0)},
+        "1_fast_solve_ratio": {"measured": out["ratio_median"], "target": 0.35,
+                               "baseline": "ipopt, same sequence of problems",
+                               "baseline_median_ms": out["ipopt_median_ms"],
+                               "baseline_p95_ms": out["ipopt_p95_ms"],
+                               "met": bool(out["ratio_median"] <= 0.35)}}
     out["machine"] = {"cpus": os.cpu_count(), "python": platform.python_version(),
                       "casadi": ca.__version__, "numpy": np.__version__,
                       "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS")}

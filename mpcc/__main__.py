@@ -100,10 +100,48 @@ def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, qui
     return summary
 
 
-def bench(out, benchmarks=None, quiet=False):
-    """Import every ``bench_*.py`` in ``benchmarks`` and collect its ``run()`` into bench.json."""
-    from .fleet import _jsonable, package_versions
+def _machine():
+    """Where the figures were taken: they mean nothing without it."""
+    import platform
 
+    from .fleet import package_versions
+
+    return {"cpu_count": os.cpu_count(), "platform": platform.platform(),
+            "processor": platform.machine(),
+            "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"), **package_versions()}
+
+
+def _run_script(script, quick):
+    """Import one ``bench_*.py`` and call its ``run()``; a failure is recorded, not raised."""
+    import inspect
+    import traceback
+
+    from .fleet import _jsonable
+
+    t0 = time.perf_counter()
+    try:
+        spec = importlib.util.spec_from_file_location(f"_mpcc_bench_{script.stem}", script)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        run = getattr(module, "run", None)
+        if not callable(run):
+            return {"error": "no run() function"}
+        kwargs = {"quick": True} if quick and "quick" in inspect.signature(run).parameters else {}
+        figures = run(**kwargs)
+        return {"result": _jsonable(figures), "wall_time_s": time.perf_counter() - t0}
+    except Exception:  # one broken script must not lose the others' figures
+        return {"error": traceback.format_exc(), "wall_time_s": time.perf_counter() - t0}
+
+
+def bench(out, benchmarks=None, quiet=False):
+    """Run every ``bench_*.py`` in ``benchmarks`` and write their figures to ``out/bench.json``.
+
+    Each script's ``run()`` is called (with ``quick=True`` when ``MPCC_FAST=1``
+    and the script accepts it); its dict lands under ``benchmarks.<script>``,
+    and every entry it reports under ``targets`` is also gathered in the
+    top-level ``targets`` table (``<script>.<target>``).  A script that raises
+    is recorded with its traceback; the others still run.
+    """
     if benchmarks is None:
         # the repository's benchmarks/ (editable install), else ./benchmarks
         beside = pathlib.Path(__file__).resolve().parent.parent / "benchmarks"
@@ -111,25 +149,24 @@ def bench(out, benchmarks=None, quiet=False):
     directory = pathlib.Path(benchmarks)
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    quick = os.environ.get("MPCC_FAST") == "1"
     report = {
         "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "machine": {"cpu_count": os.cpu_count(), **package_versions()},
+        "machine": _machine(),
+        "quick": quick,
+        "targets": {},
         "benchmarks": {},
     }
     scripts = sorted(directory.glob("bench_*.py")) if directory.is_dir() else []
     for script in scripts:
-        spec = importlib.util.spec_from_file_location(f"_mpcc_bench_{script.stem}", script)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
-        if not callable(getattr(module, "run", None)):
-            report["benchmarks"][script.stem] = {"error": "no run() function"}
-            continue
         if not quiet:
             print(f"running {script.name} ...", file=sys.stderr)
-        t0 = time.perf_counter()
-        figures = module.run()
-        report["benchmarks"][script.stem] = {"result": _jsonable(figures),
-                                             "wall_time_s": time.perf_counter() - t0}
+        entry = _run_script(script, quick)
+        report["benchmarks"][script.stem] = entry
+        for name, figure in (entry.get("result") or {}).get("targets", {}).items():
+            report["targets"][f"{script.stem}.{name}"] = figure
+        if "error" in entry and not quiet:
+            print(f"{script.name} failed:\n{entry['error']}", file=sys.stderr)
     if not scripts:
         report["note"] = f"no bench_*.py found in {directory}"
     tmp = out / ".bench.json.tmp"

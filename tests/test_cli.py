@@ -104,3 +104,20 @@ def test_python_dash_m_entry_point():
     done = subprocess.run([sys.executable, "-m", "mpcc", "reproduce", "--iterations", "x"],
                           capture_output=True, text=True, check=False)
     assert done.returncode == 2 and "--out" in done.stderr
+
+
+def test_bench_hook_records_a_failing_script_and_keeps_the_others(tmp_path):
+    bench_dir = tmp_path / "benchmarks"
+    bench_dir.mkdir()
+    (bench_dir / "bench_a_broken.py").write_text("def run():\n    raise RuntimeError('boom')\n")
+    (bench_dir / "bench_b_ok.py").write_text(
+        "def run(quick=False):\n"
+        "    return {'quick': quick, 'targets': {'t': {'measured': 1.0, 'target': 2.0, 'met': True}}}\n")
+    assert main(["bench", "--out", str(tmp_path / "o"), "--benchmarks", str(bench_dir),
+                 "--quiet"]) == 0
+    report = json.loads((tmp_path / "o" / "bench.json").read_text())
+    assert "RuntimeError: boom" in report["benchmarks"]["bench_a_broken"]["error"]
+    ok = report["benchmarks"]["bench_b_ok"]["result"]
+    assert ok["quick"] is (report["quick"] is True)
+    assert report["targets"]["bench_b_ok.t"]["met"] is True
+    assert {"platform", "OMP_NUM_THREADS", "casadi"} <= set(report["machine"])
