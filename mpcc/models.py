@@ -18,6 +18,7 @@ constraints), :class:`Unicycle` and the holonomic :class:`DragDoubleIntegrator`
 from __future__ import annotations
 
 import math
+import threading
 
 import casadi as ca
 import numpy as np
@@ -283,9 +284,27 @@ class Model:
         Evaluated through the traced CasADi function, so it is the very same
         arithmetic the MPC predicts with.
         """
-        x = self._vec(x, self.nx, "x")
-        u = self._vec(u, self.nu, "u")
-        return np.asarray(self.function(x, u), dtype=float).reshape(self.nx)
+        x = np.ascontiguousarray(self._vec(x, self.nx, "x"))
+        u = np.ascontiguousarray(self._vec(u, self.nu, "u"))
+        # A CasADi buffer evaluates in place: a plain Function call converts
+        # each NumPy argument to DM, which cost ~0.1 ms per step, a tenth of a
+        # warm solve.  One buffer per thread (the parallel fleet map steps in threads).
+        local = self.__dict__.get("_step_local")
+        if local is None:
+            local = self.__dict__.setdefault("_step_local", threading.local())
+        slot = getattr(local, "slot", None)
+        if slot is None:
+            buf, trigger = self.function.buffer()
+            slot = local.slot = (buf, trigger, np.zeros(self.nx), np.zeros(self.nu),
+                                 np.zeros(self.nx))
+        buf, trigger, xin, uin, out = slot
+        np.copyto(xin, x)
+        np.copyto(uin, u)
+        buf.set_arg(0, memoryview(xin))
+        buf.set_arg(1, memoryview(uin))
+        buf.set_res(0, memoryview(out))
+        trigger()
+        return out.copy()
 
     def simulate(self, x0, inputs):
         """Roll the dynamics out, ``inputs (K, nu) -> states (K+1, nx)``."""
@@ -395,6 +414,7 @@ class Model:
         state = dict(self.__dict__)
         state.pop("_f", None)
         state.pop("_steady", None)
+        state.pop("_step_local", None)  # per-thread evaluation buffers are rebuilt on demand
         return state
 
     def __setstate__(self, state):
