@@ -29,6 +29,7 @@ TERMINALS = ("steady-state", "ellipsoid", "none")
 TARGET_COSTS = ("norm", "quadratic")
 BACKENDS = ("ipopt", "fatrop")
 _FEAS_TOL = 1e-6
+_FATROP_LU_TOL = 1e-4
 
 
 @dataclass
@@ -171,6 +172,24 @@ class TrackingMPC:
         (:mod:`mpcc._ocp`).  With ``"fatrop"`` a solve that fatrop does not finish is
         retried by IPOPT from the same start (the status then reads
         ``"SOLVER_RET_UNKNOWN, ipopt: Solve_Succeeded"``).
+
+        fatrop 1.1.8 (CasADi 3.8.2) can fail to *return* from a solve: in
+        ``IpSearchDirImpl::compute_search_dir`` it refactors the KKT system with a
+        growing primal regularisation ``delta_w`` for as long as the Riccati
+        recursion (``PdSolverOrig::reduce``) reports the wrong inertia, with no
+        upper bound on ``delta_w`` and no limit on the tries; ``delta_w`` enters
+        before the projection onto each stage's equality null space, so when
+        that projection is the culprit no ``delta_w`` helps.  It was seen on a
+        warm start of a 25-robot fleet (the cold start of the same problem
+        solves) and it holds the GIL, so no Python-level timeout can stop it.
+        The backend therefore sets fatrop's ``linsol_lu_fact_tol`` (the rank
+        threshold of the stage-equality LU) to 1e-4, which makes fatrop
+        regularise such a block instead; measured on that problem, thresholds
+        <= 1e-5 hang and 1e-4 ... 1e-2 converge.  This is a mitigation verified on
+        the cases we have, not a proof that the loop cannot occur; override it
+        with ``solver_options={"fatrop.linsol_lu_fact_tol": ...}``, and run
+        fleets that must not hang in a child process with a timeout (as
+        ``benchmarks/bench_fleet.py`` does).
     max_solver_iterations : int, optional
         Iteration cap of every solver call (default 300); small values inject faults.
     solver_options : dict, optional
@@ -280,10 +299,20 @@ class TrackingMPC:
             # call); a small initial barrier makes a warm start count: measured on the
             # bicycle closed loop, mu_init = 1e-6 takes 2-3 iterations near convergence
             # against 3-4 for 1e-4.  A failed fatrop solve is retried by IPOPT.
+            #
+            # linsol_lu_fact_tol is the pivot threshold of the LU that decides the rank
+            # of each stage's equality Jacobian (x_0 = x0, and the terminal
+            # x_N = x_bar(w) propagated backwards through the dynamics) before fatrop
+            # projects the Hessian onto its null space.  With the default threshold
+            # some warm starts make fatrop 1.1.8 loop forever in the inertia
+            # correction of its first iteration (see the backend notes of
+            # TrackingMPC); 1e-4 lets it classify that block as rank-deficient and
+            # regularise it (delta_c).  Measured on the reproducer: 1e-5 and below
+            # hang, 1e-4, 1e-3 and 1e-2 converge.
             opts = {"structure_detection": "auto", "equality": self.ocp.equality,
                     "print_time": False, "expand": True,
                     "fatrop": {"print_level": 0, "max_iter": cap or 300, "tol": 1e-8,
-                               "mu_init": 1e-6}}
+                               "mu_init": 1e-6, "linsol_lu_fact_tol": _FATROP_LU_TOL}}
         prefix = backend + "."
         for key, val in self.solver_options.items():
             if backend == "fatrop" and key.startswith(prefix):
