@@ -157,6 +157,9 @@ class Model:
         ``f`` traced on SX, ``(x, u) -> x+``.
     """
 
+    # default smoothing eps of TrackingMPC's norm target cost for this model
+    mpc_norm_epsilon = 1e-5
+
     def __init__(self, f, nx, nu, C, A_x=None, b_x=None, A_u=None, b_u=None,
                  steady_state=None, n_steady=0, steady_lower=None, steady_upper=None,
                  name="model", state_names=None, input_names=None,
@@ -545,6 +548,10 @@ class DragDoubleIntegrator(Model):
     ``|v_i| <= v_max``, ``|a_i| <= a_max``.  Steady states ``x_bar = (r, 0, 0)``,
     ``u_bar = 0`` (no free parameter).
 
+    :class:`mpcc.TrackingMPC` smooths its norm target cost with eps = 1e-3 for
+    this model by default (``mpc_norm_epsilon``) instead of the 1e-5 of the
+    other models.
+
     Parameters
     ----------
     Ts : float
@@ -553,6 +560,11 @@ class DragDoubleIntegrator(Model):
         Quadratic drag coefficient (>= 0).
     v_max, a_max : float
     """
+
+    # TrackingMPC's default smoothing of the norm target cost for this model: the
+    # holonomic robot's optimum sits on the norm's kink, where 1e-5 stalled IPOPT
+    # (see TrackingMPC, norm_epsilon)
+    mpc_norm_epsilon = 1e-3
 
     def __init__(self, Ts=0.1, drag=0.5, v_max=1.0, a_max=1.0):
         self.Ts = _positive(Ts, "Ts")

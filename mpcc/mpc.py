@@ -194,8 +194,20 @@ class TrackingMPC:
         Iteration cap of every solver call (default 300); small values inject faults.
     solver_options : dict, optional
         Extra options merged into the backend's option dict (``{"ipopt.tol": 1e-10}``).
-    norm_epsilon : float
-        Smoothing of the norm target cost (default 1e-5).
+    norm_epsilon : float, optional
+        Smoothing eps of the norm target cost, in the units of the position.
+        Default: the model's ``mpc_norm_epsilon`` (1e-5 for :class:`mpcc.Model`,
+        the bicycle and the unicycle; 1e-3 for :class:`mpcc.DragDoubleIntegrator`).
+        The target cost's curvature at the kink is ``w_t / eps``.  For a holonomic
+        robot the exact penalty puts r_bar on the reference, so the optimum sits
+        on the kink in nearly every solve, and with eps = 1e-5 IPOPT stalled at
+        its iteration limit in 2 of 200 solves of the 4-robot drag fleet from the
+        paper's positions (the stalls then cost 900 iterations); with 1e-3 none
+        did.  The price is an offset of r_bar from the reference of order eps
+        times the tracking cost's sensitivity over w_t, which vanishes as the
+        robot arrives.  (For the bicycle, 1e-3 also removes stalls, see
+        :data:`mpcc.paper.PAPER_MPC_OPTIONS`, but IPOPT and fatrop then part ways
+        between local optima more often, so its default is kept.)
 
     Examples
     --------
@@ -209,7 +221,7 @@ class TrackingMPC:
     def __init__(self, model, horizon=20, Q=None, R=None, target_weight=100.0,
                  target_cost="norm", terminal="steady-state", ingredients=None,
                  backend="ipopt", max_solver_iterations=None, solver_options=None,
-                 norm_epsilon=1e-5):
+                 norm_epsilon=None):
         if not isinstance(model, Model):
             raise ValueError(f"model must be an mpcc.Model, got {type(model).__name__}")
         if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
@@ -225,6 +237,8 @@ class TrackingMPC:
         target_weight = float(target_weight)
         if not (np.isfinite(target_weight) and target_weight >= 0):
             raise ValueError(f"target_weight must be finite and non-negative, got {target_weight}")
+        if norm_epsilon is None:
+            norm_epsilon = model.mpc_norm_epsilon
         norm_epsilon = float(norm_epsilon)
         if not (np.isfinite(norm_epsilon) and norm_epsilon > 0):
             raise ValueError(f"norm_epsilon must be positive, got {norm_epsilon}")
