@@ -179,15 +179,26 @@ class TrackingMPC:
         recursion (``PdSolverOrig::reduce``) reports the wrong inertia, with no
         upper bound on ``delta_w`` and no limit on the tries; ``delta_w`` enters
         before the projection onto each stage's equality null space, so when
-        that projection is the culprit no ``delta_w`` helps.  It was seen on a
-        warm start of a 25-robot fleet (the cold start of the same problem
-        solves) and it holds the GIL, so no Python-level timeout can stop it.
-        The backend therefore sets fatrop's ``linsol_lu_fact_tol`` (the rank
-        threshold of the stage-equality LU) to 1e-4, which makes fatrop
-        regularise such a block instead; measured on that problem, thresholds
-        <= 1e-5 hang and 1e-4 ... 1e-2 converge.  This is a mitigation verified on
-        the cases we have, not a proof that the loop cannot occur; override it
-        with ``solver_options={"fatrop.linsol_lu_fact_tol": ...}``, and run
+        that projection is the culprit no ``delta_w`` helps.  It was seen on
+        warm starts of 25-robot bicycle fleets (the cold start of the same
+        problem solves), and the call holds the GIL, so no Python-level timeout
+        can stop it.  The likely mechanism (consistent with the measurements
+        below, not traced inside fatrop): the terminal equality x_N = x_bar(w) is
+        propagated backwards through the dynamics, and its component across the
+        bicycle's heading can be met only by turning, whose effect scales with
+        the speed; a warm-start tail that creeps to rest (speeds 1e-9 ... 1e-3
+        instead of exactly 0, as in a cold start) gives that block tiny but
+        nonzero pivots, which fatrop's LU keeps.  The backend therefore sets
+        fatrop's ``linsol_lu_fact_tol`` (the rank threshold of the stage-equality
+        LU) to 1e-4, so fatrop treats the block as rank-deficient and
+        regularises it (delta_c).  Measured: on the reproducer thresholds <= 1e-5
+        hang and 1e-4 ... 1e-2 converge; 25-robot fleets in the 5 x 5 square
+        (paper options, N = 20) hung in 3 of 5 seeds with the default and in 0 of
+        48 (40 seeds x 15 iterations, 8 x 40) with 1e-4.  The median solve time
+        of ``benchmarks/bench_mpc.py`` is unchanged within noise, but IPOPT
+        rescues 10 instead of 6 of its 240 fatrop solves.  This is a mitigation
+        verified on these cases, not a proof that the loop cannot occur: override
+        it with ``solver_options={"fatrop.linsol_lu_fact_tol": ...}``, and run
         fleets that must not hang in a child process with a timeout (as
         ``benchmarks/bench_fleet.py`` does).
     max_solver_iterations : int, optional

@@ -10,7 +10,13 @@ import itertools
 
 import numpy as np
 
-from mpcc import ConvexPolygon, DragDoubleIntegrator, TrackingMPC, coverage_cost, simulate_mpcc
+from mpcc import (
+    ConvexPolygon,
+    DragDoubleIntegrator,
+    TrackingMPC,
+    coverage_cost,
+    simulate_mpcc,
+)
 
 PAPER_POSITIONS = np.array([(0.05, 0.15), (0.1, 0.15), (0.25, 0.35), (0.3, 0.1)])
 GRID = np.array([(0.25, 0.25), (0.25, 0.75), (0.75, 0.25), (0.75, 0.75)])

@@ -38,7 +38,7 @@ print(json.dumps({"success": bool(sol.success), "status": sol.status, "cost": so
 
 def test_warm_started_fatrop_solve_returns():
     try:
-        proc = subprocess.run([sys.executable, "-c", CHILD, DATA], capture_output=True, text=True,
+        proc = subprocess.run([sys.executable, "-c", CHILD, DATA], check=False, capture_output=True, text=True,
                               timeout=60, env={**os.environ, "OMP_NUM_THREADS": "1"})
     except subprocess.TimeoutExpired:
         pytest.fail("the warm-started fatrop solve did not return within 60 s (fatrop inertia-correction loop)")
