@@ -193,8 +193,9 @@ class TrackingMPC:
         LU) to 1e-4, so fatrop treats the block as rank-deficient and
         regularises it (delta_c).  Measured: on the reproducer thresholds <= 1e-5
         hang and 1e-4 ... 1e-2 converge; 25-robot fleets in the 5 x 5 square
-        (paper options, N = 20) hung in 3 of 5 seeds with the default and in 0 of
-        48 (40 seeds x 15 iterations, 8 x 40) with 1e-4.  The median solve time
+        (paper options, N = 20, 15 iterations) hung in 7 of 10 seeds with the
+        default, and none of 48 runs hung with 1e-4 (those 10 seeds and 30 more
+        at 15 iterations, 8 more at 40).  The median solve time
         of ``benchmarks/bench_mpc.py`` is unchanged within noise, but IPOPT
         rescues 10 instead of 6 of its 240 fatrop solves.  This is a mitigation
         verified on these cases, not a proof that the loop cannot occur: override
@@ -212,9 +213,11 @@ class TrackingMPC:
         The target cost's curvature at the kink is ``w_t / eps``.  For a holonomic
         robot the exact penalty puts r_bar on the reference, so the optimum sits
         on the kink in nearly every solve, and with eps = 1e-5 IPOPT stalled at
-        its iteration limit in 2 of 200 solves of the 4-robot drag fleet from the
-        paper's positions (the stalls then cost 900 iterations); with 1e-3 none
-        did.  The price is an offset of r_bar from the reference of order eps
+        its iteration limit (900 iterations over the retries) in 2 of 200 solves
+        of the 4-robot drag fleet from the paper's positions and in 10 of 360,
+        101 of 360 and 169 of 640 solves of 9- and 16-robot fleets (unit, 3 x 3
+        and 4 x 4 squares, 40 iterations); with 1e-3 none did, and the runs were
+        4-15 times faster.  The price is an offset of r_bar from the reference of order eps
         times the tracking cost's sensitivity over w_t, which vanishes as the
         robot arrives.  (For the bicycle, 1e-3 also removes stalls, see
         :data:`mpcc.paper.PAPER_MPC_OPTIONS`, but IPOPT and fatrop then part ways
