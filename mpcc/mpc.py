@@ -190,18 +190,25 @@ class TrackingMPC:
         instead of exactly 0, as in a cold start) gives that block tiny but
         nonzero pivots, which fatrop's LU keeps.  The backend therefore sets
         fatrop's ``linsol_lu_fact_tol`` (the rank threshold of the stage-equality
-        LU) to 1e-4, so fatrop treats the block as rank-deficient and
-        regularises it (delta_c).  Measured: on the reproducer thresholds <= 1e-5
-        hang and 1e-4 ... 1e-2 converge; 25-robot fleets in the 5 x 5 square
+        LU) to 1e-4, so fatrop treats such a block as rank-deficient and
+        regularises it (delta_c).  Measured: 25-robot fleets in the 5 x 5 square
         (paper options, N = 20, 15 iterations) hung in 7 of 10 seeds with the
-        default, and none of 48 runs hung with 1e-4 (those 10 seeds and 30 more
-        at 15 iterations, 8 more at 40).  The median solve time
-        of ``benchmarks/bench_mpc.py`` is unchanged within noise, but IPOPT
-        rescues 10 instead of 6 of its 240 fatrop solves.  This is a mitigation
-        verified on these cases, not a proof that the loop cannot occur: override
-        it with ``solver_options={"fatrop.linsol_lu_fact_tol": ...}``, and run
+        default threshold and in none of 48 runs with 1e-4 (those 10 seeds and
+        30 more at 15 iterations, 8 more at 40); the median solve time of
+        ``benchmarks/bench_mpc.py`` is unchanged within noise, IPOPT rescues 10
+        instead of 6 of its 240 fatrop solves.
+
+        **This is not a reliable fix.**  A 100-robot fleet (10 x 10 square, seed
+        0, iteration 8, robot 58; ``tests/data/mpc_fatrop_hang_warm_start_100.json``)
+        still hangs with 1e-4; thresholds from 2e-4 up solve it (and 14 of 14
+        100-robot fleets ran with 1e-3), but they also change fatrop's iterates
+        on ordinary solves: in the 1 x 1 closed loop of the tests fatrop then
+        converges to other local optima than IPOPT (at the first step a lower
+        cost, 26.45 against 27.01), so 1e-4 is kept as the default.  For large
+        fleets pass ``solver_options={"fatrop.linsol_lu_fact_tol": 1e-3}``, and run
         fleets that must not hang in a child process with a timeout (as
-        ``benchmarks/bench_fleet.py`` does).
+        ``benchmarks/bench_fleet.py`` does): the threshold moves the failure, it
+        does not bound fatrop's loop.
     max_solver_iterations : int, optional
         Iteration cap of every solver call (default 300); small values inject faults.
     solver_options : dict, optional
@@ -335,8 +342,10 @@ class TrackingMPC:
             # some warm starts make fatrop 1.1.8 loop forever in the inertia
             # correction of its first iteration (see the backend notes of
             # TrackingMPC); 1e-4 lets it classify that block as rank-deficient and
-            # regularise it (delta_c).  Measured on the reproducer: 1e-5 and below
-            # hang, 1e-4, 1e-3 and 1e-2 converge.
+            # regularise it (delta_c).  Measured: the 25-robot case hangs with
+            # <= 1e-5, the 100-robot case with <= 1e-4; >= 2e-4 makes fatrop part
+            # from IPOPT's local optimum in the unit tests, hence 1e-4 (a partial
+            # mitigation, documented as such).
             opts = {"structure_detection": "auto", "equality": self.ocp.equality,
                     "print_time": False, "expand": True,
                     "fatrop": {"print_level": 0, "max_iter": cap or 300, "tol": 1e-8,
