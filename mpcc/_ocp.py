@@ -127,7 +127,7 @@ class _Builder:
             self.eq += [False] * len(keep)
 
     def rows(self):
-        return sum(int(ca.vec(g).numel()) for g in self.g)
+        return len(self.eq)  # one flag per constraint row, kept in step with g
 
 
 def _steady_map(model):

@@ -305,17 +305,27 @@ class TrackingMPC:
                                    terminal, ingredients, norm_epsilon)
         self._perm_g, self._perm_x = self._dual_shift_maps()
         self._cost_fn = ca.Function("J", [self.ocp.nlp["x"], self.ocp.nlp["p"]], [self.ocp.nlp["f"]])
-        # IPOPT is always built: it is the reference backend and rescues a failed fatrop solve
-        self._solvers = {"ipopt": self._make_solver("ipopt")}
-        if backend == "fatrop":
-            self._solvers["fatrop"] = self._make_solver("fatrop")
-        # CasADi's buffer interface evaluates on preallocated NumPy arrays: converting
-        # NumPy inputs to DM costs ~50 us each, a third of a warm fatrop solve
-        self._buffers = {name: self._make_buffer(solver) for name, solver in self._solvers.items()}
+        # Only the chosen backend is built now.  IPOPT, the rescue of a failed fatrop
+        # solve, is built on the first failure: most fatrop runs never need it, and
+        # building it is a third of the start-up of a short run.
+        self._solvers, self._buffers = {}, {}
+        self._buffer(backend)
         self._steady_eval = _Buffered(self.ocp.xbar)
         self._step_eval = _Buffered(model.function)
 
     # ---------------------------------------------------------------- backends
+    def _buffer(self, name):
+        """The solver ``name`` with its evaluation buffer, built on first use.
+
+        CasADi's buffer interface evaluates on preallocated NumPy arrays:
+        converting NumPy inputs to DM costs ~50 us each, a third of a warm
+        fatrop solve.
+        """
+        if name not in self._buffers:
+            self._solvers[name] = self._make_solver(name)
+            self._buffers[name] = self._make_buffer(self._solvers[name])
+        return self._buffers[name]
+
     def _solver_options(self, backend):
         cap = self.max_solver_iterations
         if backend == "ipopt":
@@ -525,7 +535,7 @@ class TrackingMPC:
         order = [self.backend] + (["ipopt"] if self.backend != "ipopt" else [])
         total_time, total_iter, words = 0.0, 0, []
         for name in order:
-            buf, trigger, ins, outs = self._buffers[name]
+            buf, trigger, ins, outs = self._buffer(name)
             np.copyto(ins["x0"], z_init)
             np.copyto(ins["p"], p)
             if lam_g is None:
