@@ -97,6 +97,10 @@ class _Builder:
         allv = ca.vertcat(*variables)
         allidx = np.concatenate(indices)
         keep, keep_ub = [], []
+        # one Jacobian and one offset for all rows: per-row Jacobians were the
+        # bulk of the controller's build time
+        J = ca.jacobian(expr, allv)
+        at_zero = ca.substitute(expr, allv, ca.DM.zeros(allv.numel()))
         for i in range(expr.numel()):
             e = expr[i]
             if not ca.depends_on(e, allv):
@@ -106,11 +110,11 @@ class _Builder:
                 if val > ub[i] + 1e-6:
                     raise ValueError(f"{what} row {i} cannot be met: {val:.6g} > {ub[i]:.6g}")
                 continue
-            jac = ca.jacobian(e, allv)
+            jac = J[i, :]
             if jac.nnz() == 1 and not ca.depends_on(jac, allv):
                 col = int(jac.sparsity().get_col()[0])
                 a = float(ca.evalf(jac[0, col]))
-                c = float(ca.evalf(ca.substitute(e, allv, ca.DM.zeros(allv.numel()))))
+                c = float(ca.evalf(at_zero[i]))
                 if abs(a) > _BOUND_TOL:
                     limit = (ub[i] - c) / a
                     if a > 0:
