@@ -14,7 +14,8 @@ Target 4, fleets: M = 4, 25, 100 bicycles (``mpcc.Bicycle()``, zero heading and
 steering) at uniformly random positions (fixed seed) in a square of side
 sqrt(M), so that the area per robot is 1 at every M (the 10 x 10 square of the
 issue for M = 100; the paper's 4 robots in the unit square have 0.25), with the
-paper's MPC options (:data:`mpcc.paper.PAPER_MPC_OPTIONS`, N = 20) and the fast
+paper's MPC options (:data:`mpcc.paper.PAPER_MPC_OPTIONS`, N = 20; plus the
+large-fleet fatrop setting of :func:`fleet_options`) and the fast
 backend.  The time of one iteration of Algorithm 1 is the wall time between the
 ends of two consecutive iterations, taken with ``simulate_mpcc``'s
 ``callback``: it holds everything the loop does (every robot's solve and its
@@ -243,7 +244,7 @@ def _fleet_worker(M, iterations, backend, parallel, seed, horizon):
                              callback=lambda k, view: emit(event="iteration", k=k,
                                                            t=time.perf_counter(),
                                                            cpu=time.process_time()),
-                             **copy.deepcopy(PAPER_MPC_OPTIONS))
+                             **fleet_options())
     t_end = time.perf_counter()
     solve_times = np.asarray(res.solve_times)
     statuses = np.asarray(res.statuses).ravel()
@@ -256,6 +257,20 @@ def _fleet_worker(M, iterations, backend, parallel, seed, horizon):
          updates=int(np.asarray(res.updated).sum()),
          initial_cost=float(res.costs[0]), final_cost=float(res.costs[-1]),
          states_sha256=hashlib.sha256(np.ascontiguousarray(res.states).tobytes()).hexdigest())
+
+
+def fleet_options():
+    """MPC options of the fleet runs: the paper's, with the large-fleet fatrop setting.
+
+    ``fatrop.linsol_lu_fact_tol = 1e-3`` is the setting TrackingMPC's docstring
+    recommends for large fleets (fatrop 1.1.8 can otherwise hang inside a
+    warm-started solve); IPOPT ignores it.  The child-process timeout stays,
+    because the threshold moves that failure rather than bounding it.
+    """
+    options = copy.deepcopy(PAPER_MPC_OPTIONS)
+    options["solver_options"] = {**options.get("solver_options", {}),
+                                 "fatrop.linsol_lu_fact_tol": 1e-3}
+    return options
 
 
 def _run_fleet(M, iterations, backend, parallel, seed, horizon, timeout):
@@ -360,7 +375,7 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
     out = {"backend": backend, "horizon": horizon, "iterations_per_run": iterations,
            "repeats": repeats, "seed": seed, "area_per_robot": AREA_PER_ROBOT,
            "square_side": {str(M): float(np.sqrt(M * AREA_PER_ROBOT)) for M in sizes},
-           "mpc_options": "mpcc.paper.PAPER_MPC_OPTIONS",
+           "mpc_options": "mpcc.paper.PAPER_MPC_OPTIONS + fatrop.linsol_lu_fact_tol 1e-3 (fleet_options)",
            "timed": "wall time between the ends of consecutive iterations (simulate_mpcc "
                     "callback), iterations 1..K-1 of every run: all solves, model steps, exact "
                     "partition, gate, bookkeeping; no solver build, no cold iteration 0",

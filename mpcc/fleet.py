@@ -721,10 +721,12 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         return np.stack([robot_models[i].C @ states[i] for i in range(M)])
 
     def coverage(p):
-        from .coverage import partition
+        # centroids and H from one exact diagram; the cell polygons are not built
+        # (plots recompute them from the stored positions)
+        from .coverage import _centroids_and_cost
 
-        part = partition(p, poly, density)
-        return np.asarray(part.centroids, float), float(part.cost)
+        c, h = _centroids_and_cost(p, poly, density)
+        return np.asarray(c, float), float(h)
 
     start = 0
     wall_before = 0.0
