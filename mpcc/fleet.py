@@ -558,12 +558,11 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             its own TrackingMPC objects, because one CasADi solver must not be
             called from two threads at once (it crashed when tried).  Results
             are bit for bit those of the serial run.  Measured here (CasADi
-            3.8.2), it does not speed anything up: two threads solving on two
-            distinct solvers took as long as one thread solving both, with
-            CPU time equal to wall time, i.e. the solver call holds the GIL.
-            The option is kept because it is correct and becomes useful with a
-            solver build that releases the GIL; a process pool would need
-            picklable models and is not offered.
+            3.8.2, 2 cores), it is no reliable win: since the solves go through
+            CasADi's buffer interface the threads overlap in part (CPU / wall
+            1.3-1.7), and ``make bench`` has measured speed-ups from 0.7x to
+            1.5x at M = 100 from run to run (bench.json,
+            ``4_parallel_speedup``).  A process pool is not offered.
         ``callback`` : callable(k, result_so_far)
             Called after every iteration with a truncated FleetResult view
             (e.g. for live plots); must not mutate it.
