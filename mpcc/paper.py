@@ -97,11 +97,10 @@ iteration limit in 16 of 400 solves; with 1e-3 every solve converges and the
 run ends closer to the centroidal configuration.  A quadratic target cost of
 weight 100 is no substitute: its offset keeps the robots short of their
 centroids, the gate stalls and H stays at 0.0446 instead of 1/24.
-"""
 
-"""
-IPOPT (the reference backend, and the rescue of a failed fatrop solve) relaxes every simple bound by ``bound_relax_factor`` (1e-8 relative by
-default); the heading bound |theta| <= pi then lets an applied state reach
+IPOPT (the reference backend, and the rescue of a failed fatrop solve) relaxes
+every simple bound by ``bound_relax_factor`` (1e-8 relative by default); the
+heading bound |theta| <= pi then lets an applied state reach
 -pi - 3e-8, which the next solve rejects as an infeasible initial state.  With
 0 the bounds are exact.
 """
