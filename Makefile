@@ -6,7 +6,7 @@ STAMP  := $(VENV)/.installed
 export OMP_NUM_THREADS ?= 1
 export MPLBACKEND ?= Agg
 
-.PHONY: venv test lab reproduce bench clean
+.PHONY: venv test lab reproduce bench docs clean
 
 venv: $(STAMP)
 
@@ -28,5 +28,17 @@ reproduce: $(STAMP)
 bench: $(STAMP)
 	$(PY) -m mpcc bench --out results/bench
 
+# The documentation site: notebooks executed under MPCC_FAST=1 (cached in docs/_build/.jupyter_cache),
+# warnings are errors (-W), broken references too (-n), every page re-read (-E: warnings of unchanged
+# pages are not lost; the executed notebooks come from the cache); then the internal links of the HTML.
+DOCS_STAMP := $(VENV)/.installed-docs
+$(DOCS_STAMP): $(STAMP) pyproject.toml
+	$(PY) -m pip install --quiet -e '.[test,dev,docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	MPCC_FAST=1 $(VENV)/bin/sphinx-build -E -W --keep-going -n -b html docs docs/_build/html
+	$(PY) docs/check_links.py docs/_build/html
+
 clean:
-	rm -rf $(VENV) results .pytest_cache .hypothesis
+	rm -rf $(VENV) results .pytest_cache .hypothesis docs/_build docs/_generated docs/api/generated

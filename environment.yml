@@ -23,6 +23,14 @@ dependencies:
   - pyinstrument>=4.6
   - nbstripout>=0.6
   - ruff>=0.4
+  # docs extra (make docs)
+  - sphinx>=8.1
+  - pydata-sphinx-theme>=0.16
+  - numpydoc>=1.8
+  - myst-nb>=1.2
+  - myst-parser>=4.0
+  - jupyter-cache>=1.0
+  - ipykernel>=6.29
   - pip
   - pip:
       - -e .
