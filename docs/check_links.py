@@ -45,7 +45,8 @@ def check(root):
     """List of ``"page:line: problem"`` strings for every broken internal link under ``root``."""
     root = pathlib.Path(root).resolve()
     cache, problems = {}, []
-    pages = sorted(root.rglob("*.html"))
+    # _static/ holds the theme's assets (some are Jinja templates named .html), not pages
+    pages = sorted(p for p in root.rglob("*.html") if "_static" not in p.relative_to(root).parts)
     if not pages:
         return [f"{root}: no HTML pages (build the site first)"]
     for page in pages:
@@ -80,7 +81,7 @@ def main(argv=None):
     problems = check(root)
     for p in problems:
         print(p)
-    n = len(list(pathlib.Path(root).rglob("*.html")))
+    n = len([p for p in pathlib.Path(root).rglob("*.html") if "_static" not in p.parts])
     print(f"check_links: {n} pages, {len(problems)} broken internal link(s)")
     return 1 if problems else 0
 

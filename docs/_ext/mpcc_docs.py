@@ -22,10 +22,16 @@ import os
 import pathlib
 import re
 
-from sphinx.errors import ConfigError
-from sphinx.util import logging
+try:  # importable without Sphinx too (the unit tests of the table and the grouping)
+    from sphinx.errors import ConfigError
+    from sphinx.util import logging
 
-logger = logging.getLogger(__name__)
+    logger = logging.getLogger(__name__)
+except ImportError:  # pragma: no cover - only without the docs extra
+    import logging
+
+    ConfigError = ValueError
+    logger = logging.getLogger(__name__)
 
 DOCS = pathlib.Path(__file__).resolve().parent.parent
 ROOT = DOCS.parent
@@ -131,7 +137,9 @@ def _fmt(value):
             return str(value)
         return f"{value:.4g}"
     if isinstance(value, (list, tuple)):
-        return ", ".join(_fmt(v) for v in value)
+        return ", ".join(_fmt(v) for v in value) if value else "none"
+    if value is None:
+        return "n/a"
     if isinstance(value, dict):
         return "; ".join(f"{k} = {_fmt(v)}" for k, v in value.items())
     return str(value).replace("|", "\\|")
@@ -140,7 +148,8 @@ def _fmt(value):
 def bench_markdown(path):
     """The Markdown of the benchmark table for ``bench.json`` at ``path`` (or the 'run make bench' note)."""
     path = pathlib.Path(path)
-    shown = os.path.relpath(path, ROOT)
+    full = path.resolve()
+    shown = full.relative_to(ROOT) if full.is_relative_to(ROOT) else full
     if not path.is_file():
         return (f":::{{note}}\nNo benchmark results in this build: `{shown}` does not exist.\n"
                 f"Run `make bench` (it writes that file), then `make docs` again.\n:::\n")
