@@ -17,8 +17,8 @@ DOCS = pathlib.Path(__file__).resolve().parents[1] / "docs"
 sys.path.insert(0, str(DOCS / "_ext"))
 sys.path.insert(0, str(DOCS))
 
-import check_links  # noqa: E402
-import mpcc_docs  # noqa: E402
+import check_links
+import mpcc_docs
 
 
 def test_bench_table_shows_the_figures_of_the_file(tmp_path):

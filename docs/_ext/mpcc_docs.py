@@ -39,11 +39,11 @@ ROOT = DOCS.parent
 # group -> (title, one-line description); the order is the paper's
 GROUPS = {
     "coverage": ("Coverage (Section 2)",
-                 "Exact Voronoi geometry on convex regions, densities, the coverage cost H of eq. (1), "
-                 "Lloyd descent and the conditions of Proposition 1."),
+                 ("Exact Voronoi geometry on convex regions, densities, the coverage cost H of eq. (1), "
+                  "Lloyd descent and the conditions of Proposition 1.")),
     "control": ("Control (Sections 3-5)",
-                "Robot models (eq. (2), (3), the bicycle (7)), the tracking MPC of problem (4) and its "
-                "options, and the terminal ingredients of Lemma 4 and Algorithm 2."),
+                ("Robot models (eq. (2), (3), the bicycle (7)), the tracking MPC of problem (4) and its "
+                 "options, and the terminal ingredients of Lemma 4 and Algorithm 2.")),
     "fleet": ("Fleet (Algorithm 1)",
               "The reference gate of Algorithm 1, the fleet simulation and its result."),
     "experiments": ("Experiments (Section 6, sweeps)",
@@ -164,8 +164,8 @@ def bench_markdown(path):
     if machine:
         out.append(f"Machine: {_fmt(machine)}.")
     if report.get("quick"):
-        out += ["", ":::{warning}\nThis file comes from a quick run (`MPCC_FAST=1`): smoke-test figures, "
-                "not comparable with the goals.\n:::"]
+        out += ["", (":::{warning}\nThis file comes from a quick run (`MPCC_FAST=1`): smoke-test figures, "
+                     "not comparable with the goals.\n:::")]
     targets = report.get("targets") or {}
     out.append("")
     if not targets:
