@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 test: $(STAMP)
-	MPCC_FAST=1 $(PY) -m pytest -n 2 --dist loadfile tests --nbmake notebooks
+	MPCC_FAST=1 $(PY) -m pytest -n 2 --dist loadfile --doctest-modules mpcc tests --nbmake notebooks
 
 lab: $(STAMP)
 	$(VENV)/bin/jupyter lab notebooks

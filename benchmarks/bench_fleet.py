@@ -14,7 +14,7 @@ Target 4, fleets: M = 4, 25, 100 bicycles (``mpcc.Bicycle()``, zero heading and
 steering) at uniformly random positions (fixed seed) in a square of side
 sqrt(M), so that the area per robot is 1 at every M (the 10 x 10 square of the
 issue for M = 100; the paper's 4 robots in the unit square have 0.25), with the
-paper's MPC options (:data:`mpcc.paper.PAPER_MPC_OPTIONS`, N = 20; plus the
+paper's MPC options (:data:`mpcc.experiments.paper.PAPER_MPC_OPTIONS`, N = 20; plus the
 large-fleet fatrop setting of :func:`fleet_options`) and the fast
 backend.  The time of one iteration of Algorithm 1 is the wall time between the
 ends of two consecutive iterations, taken with ``simulate_mpcc``'s
@@ -41,7 +41,6 @@ import copy
 import hashlib
 import json
 import os
-import platform
 import subprocess
 import sys
 import time
@@ -49,7 +48,7 @@ import time
 import numpy as np
 
 import mpcc
-from mpcc.paper import PAPER_MPC_OPTIONS, default_backend, paper_setup
+from mpcc.experiments.paper import PAPER_MPC_OPTIONS, default_backend, paper_setup
 
 REFERENCE_BACKEND = "ipopt"
 FLEET_SIZES = (4, 25, 100)
@@ -77,16 +76,11 @@ def _stats(samples, scale=1.0):
 
 
 def machine():
-    """CPU count, platform, Python and package versions, OMP threads and the date (UTC)."""
-    import casadi
-    import scipy
+    """The machine as ``mpcc bench`` records it, plus usable CPUs, the load and the date (UTC)."""
+    from mpcc.cli import machine_info
 
-    return {"cpu_count": os.cpu_count(),
+    return {**machine_info(),
             "usable_cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else None,
-            "platform": platform.platform(), "processor": platform.machine(),
-            "python": platform.python_version(), "casadi": casadi.__version__,
-            "numpy": np.__version__, "scipy": scipy.__version__,
-            "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"),
             "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
             "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
 
@@ -375,7 +369,7 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
     out = {"backend": backend, "horizon": horizon, "iterations_per_run": iterations,
            "repeats": repeats, "seed": seed, "area_per_robot": AREA_PER_ROBOT,
            "square_side": {str(M): float(np.sqrt(M * AREA_PER_ROBOT)) for M in sizes},
-           "mpc_options": "mpcc.paper.PAPER_MPC_OPTIONS + fatrop.linsol_lu_fact_tol 1e-3 (fleet_options)",
+           "mpc_options": "mpcc.experiments.paper.PAPER_MPC_OPTIONS + fatrop.linsol_lu_fact_tol 1e-3 (fleet_options)",
            "timed": "wall time between the ends of consecutive iterations (simulate_mpcc "
                     "callback), iterations 1..K-1 of every run: all solves, model steps, exact "
                     "partition, gate, bookkeeping; no solver build, no cold iteration 0",

@@ -23,8 +23,8 @@ import scipy
 from scipy.spatial import Delaunay
 
 import mpcc
-from mpcc.coverage import _centroids_from, _moments
-from mpcc.geometry import _diagram_by_clipping
+from mpcc.coverage.cost import _centroids_from, _moments
+from mpcc.coverage.geometry import _diagram_by_clipping
 
 UNIT = mpcc.ConvexPolygon.box(0.0, 0.0, 1.0, 1.0)
 MIXTURE = mpcc.GaussianMixture([[0.3, 0.3], [0.7, 0.75], [0.8, 0.2]],

@@ -28,7 +28,7 @@ import pstats
 import sys
 
 import mpcc
-from mpcc.paper import PAPER_MPC_OPTIONS, default_backend
+from mpcc.experiments.paper import PAPER_MPC_OPTIONS, default_backend
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_fleet import fleet_setup  # sibling script, not a package

@@ -1,6 +1,10 @@
 """mpcc: Model Predictive Coverage Control (Carron & Zeilinger, IFAC 2020).
 
-The public names are imported lazily, so ``import mpcc`` is fast and a
+The package is laid out by the paper's sections: :mod:`mpcc.coverage`
+(Section 2), :mod:`mpcc.control` (Sections 3-5), :mod:`mpcc.fleet`
+(Algorithm 1), :mod:`mpcc.experiments` (Section 6), :mod:`mpcc.viz` (plots and
+panels) and :mod:`mpcc.cli` (``python -m mpcc``).  Every public name is
+importable from ``mpcc`` itself, lazily, so ``import mpcc`` is fast and a
 notebook that only needs the geometry never loads CasADi.
 """
 
@@ -8,59 +12,80 @@ from importlib import import_module
 
 __version__ = "0.1.0"
 
-# public name -> module that defines it
+# public name -> module that defines it (relative to mpcc)
 _EXPORTS = {
-    # geometry, densities, coverage (Section 2)
-    "ConvexPolygon": "geometry",
-    "voronoi_cells": "geometry",
-    "GaussianMixture": "density",
-    "UniformDensity": "density",
-    "cell_masses": "coverage",
-    "cell_moments": "coverage",
-    "centroids": "coverage",
-    "coverage_cost": "coverage",
-    "lloyd": "coverage",
-    "LloydResult": "coverage",
-    "partition": "coverage",
-    "Partition": "coverage",
-    "CellMoments": "coverage",
-    "validate_positions": "geometry",
-    "plot_partition": "plotting",
-    "plot_cost": "plotting",
-    "plot_density": "plotting",
-    "plot_proposition1": "plotting",
-    # Proposition 1
-    "check_proposition1": "proposition1",
-    "Proposition1Report": "proposition1",
-    "lloyd_map": "proposition1",
-    "damped_lloyd_map": "proposition1",
-    "speed_limited_map": "proposition1",
-    "one_at_a_time_map": "proposition1",
-    # robots (eq. (2), (3), (7))
-    "Model": "models",
-    "Bicycle": "models",
-    "Unicycle": "models",
-    "DragDoubleIntegrator": "models",
-    "check_position_invariance": "models",
-    # terminal ingredients (Lemma 4, Algorithm 2)
-    "terminal_ingredients": "terminal",
-    "TerminalIngredients": "terminal",
-    "NotStabilizableError": "terminal",
-    "verify_terminal_set": "terminal",
-    "TerminalCertificate": "terminal",
-    "closed_loop_trajectories": "terminal",
-    "plot_terminal_set": "terminal",
-    "linearise": "terminal",
-    "remainder_bounds": "terminal",
-    # tracking MPC (4)
-    "TrackingMPC": "mpc",
-    "MPCSolution": "mpc",
-    # Algorithm 1, Section 6
-    "simulate_mpcc": "fleet",
-    "FleetResult": "fleet",
-    "reference_gate": "fleet",
-    "reproduce_paper": "paper",
-    "paper_setup": "paper",
+    # Section 2: region, partitions, densities, the cost H, Proposition 1
+    "ConvexPolygon": "coverage.geometry",
+    "voronoi_cells": "coverage.geometry",
+    "validate_positions": "coverage.geometry",
+    "GaussianMixture": "coverage.density",
+    "UniformDensity": "coverage.density",
+    "cell_masses": "coverage.cost",
+    "cell_moments": "coverage.cost",
+    "centroids": "coverage.cost",
+    "coverage_cost": "coverage.cost",
+    "lloyd": "coverage.cost",
+    "LloydResult": "coverage.cost",
+    "partition": "coverage.cost",
+    "Partition": "coverage.cost",
+    "CellMoments": "coverage.cost",
+    "check_proposition1": "coverage.proposition1",
+    "Proposition1Report": "coverage.proposition1",
+    "lloyd_map": "coverage.proposition1",
+    "damped_lloyd_map": "coverage.proposition1",
+    "speed_limited_map": "coverage.proposition1",
+    "one_at_a_time_map": "coverage.proposition1",
+    # Sections 3-5: robots (eq. (2), (3), (7)), the tracking MPC (4), terminal ingredients
+    "Model": "control.models",
+    "Bicycle": "control.models",
+    "Unicycle": "control.models",
+    "DragDoubleIntegrator": "control.models",
+    "box_polytope": "control.models",
+    "check_position_invariance": "control.models",
+    "MPCOptions": "control.options",
+    "TrackingMPC": "control.mpc",
+    "MPCSolution": "control.mpc",
+    "ClosedLoop": "control.mpc",
+    "closed_loop": "control.mpc",
+    "available_backends": "control.mpc",
+    "terminal_ingredients": "control.terminal",
+    "TerminalIngredients": "control.terminal",
+    "NotStabilizableError": "control.terminal",
+    "verify_terminal_set": "control.terminal",
+    "TerminalCertificate": "control.terminal",
+    "closed_loop_trajectories": "control.terminal",
+    "linearise": "control.terminal",
+    "remainder_bounds": "control.terminal",
+    # Algorithm 1
+    "simulate_mpcc": "fleet.simulate",
+    "FleetResult": "fleet.result",
+    "reference_gate": "fleet.gate",
+    # Section 6
+    "reproduce_paper": "experiments.paper",
+    "paper_setup": "experiments.paper",
+    "PaperSetup": "experiments.paper",
+    "bicycle_demands": "experiments.paper",
+    "applied_demands": "experiments.paper",
+    "BicycleDemands": "experiments.paper",
+    # plots and panels
+    "plot_partition": "viz.coverage",
+    "plot_cost": "viz.coverage",
+    "plot_density": "viz.coverage",
+    "plot_proposition1": "viz.coverage",
+    "plot_terminal_set": "viz.terminal",
+    "plot_snapshot": "viz.fleet",
+    "plot_snapshots": "viz.fleet",
+    "plot_cost_history": "viz.fleet",
+    "plot_cost_gap": "viz.fleet",
+    "plot_trajectories": "viz.fleet",
+    "plot_demands": "viz.fleet",
+    "paper_figures": "viz.fleet",
+    "plot_closed_loop": "viz.mpc",
+    "plot_margins": "viz.mpc",
+    "plot_solve_times": "viz.mpc",
+    "MPCTuningPanel": "viz.mpc",
+    "fleet_explorer": "viz.widgets",
+    "rerun_panel": "viz.widgets",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from mpcc.__main__ import main
+from mpcc.cli import main
 
 SUMMARY_KEYS = {"iterations", "final_cost", "optimal_cost", "max_distance_to_centroid", "updates",
                 "solver_failures", "max_constraint_violation", "wall_time_s",

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from mpcc import (ConvexPolygon, UniformDensity, cell_masses, cell_moments, centroids, coverage_cost,
                   lloyd, partition, voronoi_cells)
 
-from test_geometry_reference import clip_all_pairs, polygon_area_centroid, random_convex_polygon, random_points_in
+from geometry_reference import clip_all_pairs, polygon_area_centroid, random_convex_polygon, random_points_in
 
 UNIT = ConvexPolygon.box(0, 0, 1, 1)
 PAPER_START = [[0.05, 0.15], [0.1, 0.15], [0.25, 0.35], [0.3, 0.1]]

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mpcc import ConvexPolygon, GaussianMixture, cell_moments, centroids, coverage_cost, voronoi_cells
-from mpcc.density import _reference_rule
+from mpcc.coverage.density import _reference_rule
 
 UNIT = ConvexPolygon.box(0, 0, 1, 1)
 
@@ -136,7 +136,7 @@ def test_box_moments_closed_form_against_one_dimensional_quadrature():
 from hypothesis import given, settings  # noqa: E402
 from hypothesis import strategies as st  # noqa: E402
 
-from test_geometry_reference import random_convex_polygon, random_points_in  # noqa: E402
+from geometry_reference import random_convex_polygon, random_points_in  # noqa: E402
 
 
 @settings(max_examples=20, deadline=None)

@@ -11,14 +11,14 @@ import numpy as np
 import pytest
 
 from mpcc import FleetResult, simulate_mpcc
-from mpcc.paper import paper_setup
+from mpcc.experiments.paper import paper_setup
 
 K, N, EVERY, KILL_AFTER = 10, 6, 3, 7
 
 CHILD = textwrap.dedent("""
     import sys, time
     from mpcc import simulate_mpcc
-    from mpcc.paper import paper_setup
+    from mpcc.experiments.paper import paper_setup
     path, kill_after, K, N, every = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4]), int(sys.argv[5])
     S = paper_setup(horizon=N)
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mpcc import simulate_mpcc
-from mpcc.paper import paper_setup, reproduce_paper
+from mpcc.experiments.paper import paper_setup, reproduce_paper
 
 
 def check_faults_handled(res, setup):

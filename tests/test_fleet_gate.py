@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from mpcc import reference_gate
-from mpcc.fleet import GATE_TOL
+from mpcc.fleet.gate import GATE_TOL
 
 
 def test_update_when_none_increases_and_one_decreases():

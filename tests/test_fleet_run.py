@@ -12,7 +12,7 @@ from mpcc import (
     reference_gate,
     simulate_mpcc,
 )
-from mpcc.paper import paper_setup
+from mpcc.experiments.paper import paper_setup
 
 K, N = 6, 8
 
@@ -122,7 +122,7 @@ def test_save_load_real_run(run, tmp_path):
 
 
 def test_heterogeneous_fleet_shares_controllers(setup, monkeypatch):
-    import mpcc.mpc as mpc_module
+    import mpcc.control.mpc as mpc_module
 
     built = []
     original = mpc_module.TrackingMPC

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from mpcc.paper import applied_demands, bicycle_demands, reproduce_paper
-from mpcc.widgets import fleet_explorer, parse_positions, rerun_panel
+from mpcc.experiments.paper import applied_demands, bicycle_demands, reproduce_paper
+from mpcc.viz.widgets import fleet_explorer, parse_positions, rerun_panel
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +71,7 @@ def test_parse_positions():
 def test_bicycle_demands_of_a_straight_line():
     # one robot moving along +x at 0.05 per step: speed 0.5, no turning
     p = np.stack([np.array([[0.05 * k, 0.3]]) for k in range(5)])
-    d = bicycle_demands(p, Ts=0.1, L=0.005)
+    d = bicycle_demands(p)
     np.testing.assert_allclose(d.speed, 0.5)
     assert d.turn_rate.max() == 0 and d.steering.max() == 0
 
@@ -79,7 +79,7 @@ def test_bicycle_demands_of_a_straight_line():
 def test_bicycle_demands_of_a_corner():
     # +x then +y: a quarter turn between two steps of speed 1
     p = np.array([[[0.0, 0.0]], [[0.1, 0.0]], [[0.1, 0.1]]])
-    d = bicycle_demands(p, Ts=0.1, L=0.005)
+    d = bicycle_demands(p)
     np.testing.assert_allclose(d.speed, 1.0)
     np.testing.assert_allclose(d.turn_rate[1], (np.pi / 2) / 0.1)
     np.testing.assert_allclose(d.steering[1], np.arctan((np.pi / 2) * 0.005 / (0.1 * 1.0)))

@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from mpcc import ConvexPolygon, validate_positions, voronoi_cells
 
-from test_geometry_reference import clip_all_pairs, polygon_area_centroid, random_convex_polygon, random_points_in
+from geometry_reference import clip_all_pairs, polygon_area_centroid, random_convex_polygon, random_points_in
 
 UNIT = ConvexPolygon.box(0, 0, 1, 1)
 
@@ -213,8 +213,8 @@ def test_large_fleet_tiles_and_matches_neighbour_clipping():
 
 
 def test_fast_path_agrees_with_plain_clipping_on_two_thousand_robots():
-    from mpcc.coverage import _centroids_from, _moments
-    from mpcc.geometry import _diagram, _diagram_by_clipping
+    from mpcc.coverage.cost import _centroids_from, _moments
+    from mpcc.coverage.geometry import _diagram, _diagram_by_clipping
 
     rng = np.random.default_rng(21)
     region = ConvexPolygon([[0, 0], [3, -0.5], [4, 2], [1, 3]])

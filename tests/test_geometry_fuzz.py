@@ -7,9 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from mpcc import ConvexPolygon, centroids, coverage_cost, voronoi_cells
-from mpcc.geometry import COINCIDENCE_TOL
+from mpcc.coverage.geometry import COINCIDENCE_TOL
 
-from test_geometry_reference import random_convex_polygon, random_points_in
+from geometry_reference import random_convex_polygon, random_points_in
 
 
 def _assert_partition(p, region, rel=1e-8):

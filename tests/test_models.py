@@ -13,7 +13,7 @@ from mpcc import (
     Unicycle,
     check_position_invariance,
 )
-from mpcc.models import box_polytope
+from mpcc.control.models import box_polytope
 
 
 class Square:

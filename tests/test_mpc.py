@@ -222,7 +222,7 @@ def test_bad_inputs(bicycle, mpc):
         TrackingMPC(bicycle, Q=[1, 1, -0.1, 0])
     with pytest.raises(ValueError, match="Q must be symmetric"):
         TrackingMPC(bicycle, Q=np.triu(np.ones((4, 4))))
-    with pytest.raises(ValueError, match=r"Q must be \(4, 4\)"):
+    with pytest.raises(ValueError, match=r"Q must be square of shape \(4, 4\)"):
         TrackingMPC(bicycle, Q=np.eye(3))
     with pytest.raises(ValueError, match="R must be positive definite"):
         TrackingMPC(bicycle, R=[1.0, 0.0])
@@ -249,7 +249,7 @@ def test_user_model_without_steady_state_parametrisation():
     import casadi as ca
 
     from mpcc import Model
-    from mpcc.models import box_polytope
+    from mpcc.control.models import box_polytope
 
     A_u, b_u, labels = box_polytope([-1, -1], [1, 1], ["vx", "vy"])
     model = Model(lambda x, u: ca.vertcat(x[0] + 0.1 * u[0], x[1] + 0.1 * u[1]), 2, 2, np.eye(2),

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from mpcc import Bicycle, ConvexPolygon, TrackingMPC
-from mpcc.mpc import ClosedLoop, closed_loop
-from mpcc.widgets_mpc import (
+from mpcc.control.mpc import ClosedLoop, closed_loop
+from mpcc.viz.mpc import (
     MPCTuningPanel,
     plot_closed_loop,
     plot_margins,

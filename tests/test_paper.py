@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from mpcc import coverage_cost, reproduce_paper
-from mpcc.paper import available_backends, default_backend, paper_setup
+from mpcc.control.mpc import available_backends
+from mpcc.experiments.paper import default_backend, paper_setup
 
 GRID = np.array([[0.25, 0.25], [0.75, 0.25], [0.25, 0.75], [0.75, 0.75]])
 

@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import mpcc
-from mpcc.terminal import closed_loop_trajectories, verify_terminal_set
+from mpcc.control.terminal import closed_loop_trajectories, verify_terminal_set
 
 TS = 0.1
 
@@ -272,13 +272,13 @@ def test_certificate_holds_on_the_holonomic_robot(robot):
     assert cert is not None and cert.holds
     assert cert.samples == 20000
     assert cert.worst_decrease_margin > 0 and cert.worst_invariance_margin > 0
-    again = verify_terminal_set(model, ti, samples=5000, seed=7)
+    again = verify_terminal_set(ti, samples=5000, seed=7)
     assert again.holds
 
 
 def test_certificate_fails_when_alpha_is_too_large(robot):
     model, ti = robot
-    cert = verify_terminal_set(model, ti, samples=5000, seed=2, alpha=2 * ti.alpha_input)
+    cert = verify_terminal_set(ti, samples=5000, seed=2, alpha=2 * ti.alpha_input)
     assert not cert.holds
     assert cert.input_violations > 0 and cert.worst_input_margin < 0
 
@@ -286,8 +286,8 @@ def test_certificate_fails_when_alpha_is_too_large(robot):
 def test_decrease_fails_beyond_the_exact_level():
     f = drag_f(2.0)
     ti = mpcc.terminal_ingredients(f, X0, U0, Q4, np.eye(2), condition="exact", verify=False)
-    inside = verify_terminal_set(f, ti, samples=20000, seed=4)
-    outside = verify_terminal_set(f, ti, samples=20000, seed=4, alpha=1.5 * ti.alpha)
+    inside = verify_terminal_set(ti, samples=20000, seed=4)
+    outside = verify_terminal_set(ti, samples=20000, seed=4, alpha=1.5 * ti.alpha)
     assert inside.holds
     assert not outside.holds and outside.decrease_violations > 0 and outside.worst_decrease_margin < 0
 
@@ -297,7 +297,7 @@ def test_closed_loop_stays_in_the_terminal_set(nonlinear_limited):
     rng = np.random.default_rng(5)
     d = rng.normal(size=(40, 4))
     x0 = ti.x_eq + np.sqrt(ti.alpha) * d / np.sqrt(np.einsum("ij,jk,ik->i", d, ti.P, d))[:, None]
-    traj = closed_loop_trajectories(f, ti, x0, 30)
+    traj = closed_loop_trajectories(ti, x0, 30)
     levels = ti.level(traj)
     assert np.all(levels <= ti.alpha * (1 + 1e-12))
     assert np.all(np.diff(levels, axis=0) < 0)
@@ -416,13 +416,13 @@ def test_unknown_keyword_is_type_error():
 def test_verify_rejects_bad_arguments(robot):
     model, ti = robot
     with pytest.raises(ValueError, match="alpha must be"):
-        verify_terminal_set(model, ti, alpha=-1.0)
+        verify_terminal_set(ti, alpha=-1.0)
     with pytest.raises(ValueError, match="alpha must be"):
-        verify_terminal_set(model, ti, alpha=np.inf)
+        verify_terminal_set(ti, alpha=np.inf)
     with pytest.raises(ValueError, match="TerminalIngredients"):
-        verify_terminal_set(model, {"P": ti.P})
+        verify_terminal_set({"P": ti.P})
     with pytest.raises(ValueError, match="samples"):
-        verify_terminal_set(model, ti, samples=0)
+        verify_terminal_set(ti, samples=0)
 
 
 # ------------------------------------------------------------------ PBH on small systems
@@ -481,7 +481,7 @@ def test_linearise_matches_finite_differences():
 def test_remainder_bound_estimate_beats_dense_sampling(nonlinear_limited):
     """IPOPT from few samples reaches the sup that 100 000 fresh samples approach from below."""
     f, ti = nonlinear_limited
-    est = mpcc.remainder_bounds(f, ti, [ti.alpha], samples=30, seed=11)[0]
+    est = mpcc.remainder_bounds(ti, [ti.alpha], samples=30, seed=11)[0]
     F = casadi_function(f, 4, 2)
     rng = np.random.default_rng(12)
     d = rng.standard_normal((100_000, 4))
@@ -502,16 +502,16 @@ def test_remainder_bound_estimate_beats_dense_sampling(nonlinear_limited):
 def test_remainder_bounds_rejects_bad_levels(nonlinear_limited):
     f, ti = nonlinear_limited
     with pytest.raises(ValueError, match="alphas"):
-        mpcc.remainder_bounds(f, ti, [1.0, -1.0])
+        mpcc.remainder_bounds(ti, [1.0, -1.0])
 
 
 def test_closed_loop_trajectories_validation(nonlinear_limited):
     f, ti = nonlinear_limited
     with pytest.raises(ValueError, match=r"x0 must have shape \(S, 4\)"):
-        closed_loop_trajectories(f, ti, np.zeros((2, 3)), 5)
+        closed_loop_trajectories(ti, np.zeros((2, 3)), 5)
     with pytest.raises(ValueError, match="steps"):
-        closed_loop_trajectories(f, ti, np.zeros((2, 4)), -1)
-    assert closed_loop_trajectories(f, ti, np.zeros((2, 4)), 3).shape == (4, 2, 4)
+        closed_loop_trajectories(ti, np.zeros((2, 4)), -1)
+    assert closed_loop_trajectories(ti, np.zeros((2, 4)), 3).shape == (4, 2, 4)
 
 
 def test_plot_terminal_set_returns_axes(nonlinear_limited):
@@ -521,7 +521,7 @@ def test_plot_terminal_set_returns_axes(nonlinear_limited):
     import matplotlib.pyplot as plt
 
     f, ti = nonlinear_limited
-    traj = closed_loop_trajectories(f, ti, ti.x_eq + 0.1, 5)
+    traj = closed_loop_trajectories(ti, ti.x_eq + 0.1, 5)
     ax = mpcc.plot_terminal_set(ti, dims=(2, 3), trajectories=traj)
     assert ax.lines  # the ellipse and the trajectories
     _, ax2 = plt.subplots()
@@ -579,9 +579,9 @@ def test_edited_ingredients_are_validated(robot, change, match):
 def test_docstring_example_runs():
     import doctest
 
-    import mpcc.terminal
+    import mpcc.control.terminal
 
-    result = doctest.testmod(mpcc.terminal, optionflags=doctest.ELLIPSIS)
+    result = doctest.testmod(mpcc.control.terminal.ingredients, optionflags=doctest.ELLIPSIS)
     assert result.attempted > 0 and result.failed == 0
 
 

@@ -1,6 +1,6 @@
 """Cell masses, centroids, the coverage cost H of eq. (1) and Lloyd descent.
 
-For the Voronoi partition ``V(p)`` of the region (see :mod:`mpcc.geometry`) and a
+For the Voronoi partition ``V(p)`` of the region (see :mod:`mpcc.coverage.geometry`) and a
 density Φ this module computes, per robot ``i``,
 
 * the mass ``m_i = ∫_{V_i} Φ``,
@@ -15,7 +15,7 @@ cancellation of ``J - 2 p·S + |p|² A``. For Φ = const the triangle moments ar
 closed form (exact to rounding): a triangle ``(0, a, b)`` has area
 ``A = (a × b) / 2``, first moment ``A (a + b) / 3`` and polar second moment
 ``A (|a|² + a·b + |b|²) / 6``. Other densities use the triangle quadrature of
-:mod:`mpcc.density`.
+:mod:`mpcc.coverage.density`.
 
 A cell of zero mass (Φ = 0 on all of it) has no centroid; its robot stays where
 it is (``c_i = p_i``) and a ``RuntimeWarning`` names it. Zero mass over the whole
@@ -29,8 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._validate import check_int, check_tol
 from .density import UniformDensity, evaluate_density, triangle_quadrature
-from .geometry import _check_int, _check_positions, _check_tol, _diagram
+from .geometry import _check_positions, _diagram
 
 __all__ = ["CellMoments", "Partition", "LloydResult", "cell_moments", "cell_masses", "centroids",
            "coverage_cost", "partition", "lloyd"]
@@ -177,7 +178,7 @@ def centroids(positions, region, density=None):
     density : None, UniformDensity or callable, optional
         Φ; None is Φ = 1, integrated exactly; a callable maps (K, 2) points to
         (K,) non-negative values and is integrated by triangle quadrature
-        (see :mod:`mpcc.density` for its accuracy).
+        (see :mod:`mpcc.coverage.density` for its accuracy).
 
     Returns
     -------
@@ -257,8 +258,8 @@ def lloyd(positions, region, density=None, iterations=100, tol=1e-10):
     -------
     LloydResult
     """
-    iterations = _check_int(iterations, "iterations", 0)
-    tol = _check_tol(tol)
+    iterations = check_int(iterations, "iterations", 0)
+    tol = check_tol(tol)
     p = _check_positions(positions, region)
     path, costs = [p], []
     converged = False

@@ -3,9 +3,11 @@
 :class:`TrackingMPC` builds the CasADi NLP once (SX, with the initial state x0
 and the reference r as parameters) and :meth:`TrackingMPC.solve` is a cheap,
 stateless call apart from an explicit warm start, so one object serves every
-robot that shares a model.  The transcription lives in :mod:`mpcc._ocp`; the
-backends are IPOPT (the reference) and fatrop (a structure-exploiting
-interior-point solver shipped as a CasADi plugin).
+robot that shares a model.  The transcription lives in :mod:`mpcc.control.ocp`,
+the settings in :class:`mpcc.MPCOptions`; the backends are IPOPT (the reference)
+and fatrop (a structure-exploiting interior-point solver shipped as a CasADi
+plugin).  What is known about their failure modes is written up in the
+documentation's backend notes (``docs/backend_notes.md``).
 
 Solver outcomes are data, not exceptions: a failed solve returns the shifted
 previous plan (followed by the terminal law) with ``success=False`` and
@@ -20,15 +22,17 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from ._ocp import build_stage_ocp
+from .._casadi import Buffered
+from .._validate import ArgumentTypeError, check_weight
 from .models import Model
+from .ocp import build_stage_ocp
+from .options import BACKENDS, TARGET_COSTS, TERMINALS, MPCOptions
 
-__all__ = ["ClosedLoop", "MPCSolution", "TrackingMPC", "closed_loop"]
+__all__ = ["BACKENDS", "ClosedLoop", "MPCSolution", "TARGET_COSTS", "TERMINALS", "TrackingMPC",
+           "closed_loop"]
 
-TERMINALS = ("steady-state", "ellipsoid", "none")
-TARGET_COSTS = ("norm", "quadratic")
-BACKENDS = ("ipopt", "fatrop")
 _FEAS_TOL = 1e-6
+# fatrop's rank threshold of the stage-equality LU; see docs/backend_notes.md
 _FATROP_LU_TOL = 1e-4
 
 
@@ -88,48 +92,6 @@ class MPCSolution:
     lam_x: np.ndarray = field(default=None, repr=False)
 
 
-class _Buffered:
-    """A CasADi Function evaluated on preallocated NumPy arrays (no DM conversions).
-
-    Calling a small CasADi Function with NumPy arguments costs ~0.1-0.2 ms in
-    conversions, more than the evaluation; the buffer interface avoids them.
-    Outputs are copies.
-    """
-
-    def __init__(self, fn):
-        self.buf, self.trigger = fn.buffer()
-        self.ins = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
-        self.outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
-        for i, a in enumerate(self.ins):
-            self.buf.set_arg(i, memoryview(a))
-        for i, a in enumerate(self.outs):
-            self.buf.set_res(i, memoryview(a))
-
-    def __call__(self, *args):
-        for a, v in zip(self.ins, args):
-            a[:] = v
-        self.trigger()
-        return [o.copy() for o in self.outs]
-
-
-def _weight(W, n, name, definite):
-    W = np.asarray(W, dtype=float)
-    if W.ndim == 1:
-        W = np.diag(W)
-    if W.shape != (n, n):
-        raise ValueError(f"{name} must be ({n}, {n}) or a length-{n} diagonal, got shape {W.shape}")
-    if not np.all(np.isfinite(W)):
-        raise ValueError(f"{name} has non-finite entries")
-    if not np.allclose(W, W.T, rtol=0, atol=1e-12 * max(1.0, np.abs(W).max())):
-        raise ValueError(f"{name} must be symmetric")
-    lam = np.linalg.eigvalsh(W)
-    if definite and lam.min() <= 0:
-        raise ValueError(f"{name} must be positive definite, smallest eigenvalue {lam.min():.3g}")
-    if lam.min() < -1e-12 * max(1.0, np.abs(lam).max()):
-        raise ValueError(f"{name} must be positive semidefinite, smallest eigenvalue {lam.min():.3g}")
-    return 0.5 * (W + W.T)
-
-
 class TrackingMPC:
     """Tracking MPC (4)-(5) for one robot model, built once, solved many times.
 
@@ -138,97 +100,20 @@ class TrackingMPC:
     model : Model
         Robot model; its state constraints should already contain the region
         (``model.with_region(region)``).
-    horizon : int
-        N >= 1.
-    Q : (nx, nx) or (nx,) array_like, optional
-        Stage state weight (symmetric PSD).  Default: 10 on the position, 0.01 on
-        the other states (for the bicycle: heading and steering are only weakly
-        tied to the free steady heading/steering).
-    R : (nu, nu) or (nu,) array_like, optional
-        Stage input weight (symmetric PD).  Default 0.1 I.
-    target_weight : float
-        Weight w_t of the target cost l_t (default 100).  With the norm it must
-        exceed the sensitivity of the tracking cost to r_bar for the exact
-        penalty to put r_bar on the reference; 100 does for the paper's set-up.
-    target_cost : {"norm", "quadratic"}
-        ``"norm"`` (default): ``w_t (sqrt(|r_bar - r|^2 + eps^2) - eps)``, a smoothed
-        Euclidean norm (Ferramosca's offset cost) with ``eps = norm_epsilon``, which
-        reaches the reference also for nonholonomic robots.  ``"quadratic"``:
-        ``w_t |r_bar - r|^2``, which leaves a nonholonomic robot parked short.
-    terminal : {"steady-state", "ellipsoid", "none"}
-        ``"steady-state"`` (default): ``x_N = x_bar`` on the steady-state manifold (for
-        the bicycle: at rest at r_bar with free heading and steering), zero
-        terminal cost, terminal law ``u = u_bar``.  ``"ellipsoid"``:
-        ``(x_N - x_bar)'P(x_N - x_bar) <= alpha`` with cost ``|x_N - x_bar|_P^2`` and law
-        ``u_bar + K (x - x_bar)`` from ``ingredients``; the steady state is tightened
-        so the ellipsoid lies in X and its feedback in U.  ``"none"``: no terminal
-        ingredient (teaching only, no guarantee).
-    ingredients : object with ``.P``, ``.alpha``, ``.K``, optional
-        Required for ``terminal="ellipsoid"`` (e.g. from :func:`mpcc.terminal_ingredients`).
-        They must have been computed for this model at rest; by Assumption 1 they
-        then hold at every position.
-    backend : {"ipopt", "fatrop"}
-        NLP solver.  Both solve the same stage-ordered transcription
-        (:mod:`mpcc._ocp`).  With ``"fatrop"`` a solve that fatrop does not finish is
-        retried by IPOPT from the same start (the status then reads
-        ``"SOLVER_RET_UNKNOWN, ipopt: Solve_Succeeded"``).
+    options : MPCOptions, optional
+        The settings (horizon, weights, target cost, terminal ingredient, backend,
+        solver options); see :class:`mpcc.MPCOptions` for each field and its default.
+    **overrides
+        Fields of :class:`mpcc.MPCOptions` to change (``TrackingMPC(model, horizon=10)``);
+        unknown names raise ``TypeError``.
 
-        fatrop 1.1.8 (CasADi 3.8.2) can fail to *return* from a solve: in
-        ``IpSearchDirImpl::compute_search_dir`` it refactors the KKT system with a
-        growing primal regularisation ``delta_w`` for as long as the Riccati
-        recursion (``PdSolverOrig::reduce``) reports the wrong inertia, with no
-        upper bound on ``delta_w`` and no limit on the tries; ``delta_w`` enters
-        before the projection onto each stage's equality null space, so when
-        that projection is the culprit no ``delta_w`` helps.  It was seen on
-        warm starts of 25-robot bicycle fleets (the cold start of the same
-        problem solves), and the call holds the GIL, so no Python-level timeout
-        can stop it.  The likely mechanism (consistent with the measurements
-        below, not traced inside fatrop): the terminal equality x_N = x_bar(w) is
-        propagated backwards through the dynamics, and its component across the
-        bicycle's heading can be met only by turning, whose effect scales with
-        the speed; a warm-start tail that creeps to rest (speeds 1e-9 ... 1e-3
-        instead of exactly 0, as in a cold start) gives that block tiny but
-        nonzero pivots, which fatrop's LU keeps.  The backend therefore sets
-        fatrop's ``linsol_lu_fact_tol`` (the rank threshold of the stage-equality
-        LU) to 1e-4, so fatrop treats such a block as rank-deficient and
-        regularises it (delta_c).  Measured: 25-robot fleets in the 5 x 5 square
-        (paper options, N = 20, 15 iterations) hung in 7 of 10 seeds with the
-        default threshold and in none of 48 runs with 1e-4 (those 10 seeds and
-        30 more at 15 iterations, 8 more at 40); the median solve time of
-        ``benchmarks/bench_mpc.py`` is unchanged within noise, IPOPT rescues 10
-        instead of 6 of its 240 fatrop solves.
-
-        **This is not a reliable fix.**  A 100-robot fleet (10 x 10 square, seed
-        0, iteration 8, robot 58; ``tests/data/mpc_fatrop_hang_warm_start_100.json``)
-        still hangs with 1e-4; thresholds from 2e-4 up solve it (and 14 of 14
-        100-robot fleets ran with 1e-3), but they also change fatrop's iterates
-        on ordinary solves: in the 1 x 1 closed loop of the tests fatrop then
-        converges to other local optima than IPOPT (at the first step a lower
-        cost, 26.45 against 27.01), so 1e-4 is kept as the default.  For large
-        fleets pass ``solver_options={"fatrop.linsol_lu_fact_tol": 1e-3}``, and run
-        fleets that must not hang in a child process with a timeout (as
-        ``benchmarks/bench_fleet.py`` does): the threshold moves the failure, it
-        does not bound fatrop's loop.
-    max_solver_iterations : int, optional
-        Iteration cap of every solver call (default 300); small values inject faults.
-    solver_options : dict, optional
-        Extra options merged into the backend's option dict (``{"ipopt.tol": 1e-10}``).
-    norm_epsilon : float, optional
-        Smoothing eps of the norm target cost, in the units of the position.
-        Default: the model's ``mpc_norm_epsilon`` (1e-5 for :class:`mpcc.Model`,
-        the bicycle and the unicycle; 1e-3 for :class:`mpcc.DragDoubleIntegrator`).
-        The target cost's curvature at the kink is ``w_t / eps``.  For a holonomic
-        robot the exact penalty puts r_bar on the reference, so the optimum sits
-        on the kink in nearly every solve, and with eps = 1e-5 IPOPT stalled at
-        its iteration limit (900 iterations over the retries) in 2 of 200 solves
-        of the 4-robot drag fleet from the paper's positions and in 10 of 360,
-        101 of 360 and 169 of 640 solves of 9- and 16-robot fleets (unit, 3 x 3
-        and 4 x 4 squares, 40 iterations); with 1e-3 none did, and the runs were
-        4-15 times faster.  The price is an offset of r_bar from the reference of order eps
-        times the tracking cost's sensitivity over w_t, which vanishes as the
-        robot arrives.  (For the bicycle, 1e-3 also removes stalls, see
-        :data:`mpcc.paper.PAPER_MPC_OPTIONS`, but IPOPT and fatrop then part ways
-        between local optima more often, so its default is kept.)
+    Attributes
+    ----------
+    model : Model
+    options : MPCOptions
+        The options in force (with the defaults filled in: ``Q``, ``R``, ``norm_epsilon``).
+    ocp : mpcc.control.ocp.StageOCP
+        The transcription.
 
     Examples
     --------
@@ -239,79 +124,67 @@ class TrackingMPC:
     >>> sol2 = mpc.solve(mpc.model.step(sol.x0, sol.u0), [0.7, 0.4], warm_start=sol)  # doctest: +SKIP
     """
 
-    def __init__(self, model, horizon=20, Q=None, R=None, target_weight=100.0,
-                 target_cost="norm", terminal="steady-state", ingredients=None,
-                 backend="ipopt", max_solver_iterations=None, solver_options=None,
-                 norm_epsilon=None):
+    def __init__(self, model, options=None, **overrides):
         if not isinstance(model, Model):
-            raise ValueError(f"model must be an mpcc.Model, got {type(model).__name__}")
-        if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
-            raise ValueError(f"horizon must be an integer >= 1, got {horizon!r}")
-        if target_cost not in TARGET_COSTS:
-            raise ValueError(f"target_cost must be one of {TARGET_COSTS}, got {target_cost!r}")
-        if terminal not in TERMINALS:
-            raise ValueError(f"terminal must be one of {TERMINALS}, got {terminal!r}")
-        if backend not in BACKENDS:
-            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
-        if backend == "fatrop" and not ca.has_nlpsol("fatrop"):
-            raise ValueError("backend 'fatrop' is not available in this CasADi build")
-        target_weight = float(target_weight)
-        if not (np.isfinite(target_weight) and target_weight >= 0):
-            raise ValueError(f"target_weight must be finite and non-negative, got {target_weight}")
-        if norm_epsilon is None:
-            norm_epsilon = model.mpc_norm_epsilon
-        norm_epsilon = float(norm_epsilon)
-        if not (np.isfinite(norm_epsilon) and norm_epsilon > 0):
-            raise ValueError(f"norm_epsilon must be positive, got {norm_epsilon}")
-        if max_solver_iterations is not None:
-            if isinstance(max_solver_iterations, bool) or int(max_solver_iterations) != max_solver_iterations \
-                    or max_solver_iterations < 1:
-                raise ValueError(f"max_solver_iterations must be a positive integer, got {max_solver_iterations!r}")
-            max_solver_iterations = int(max_solver_iterations)
-        if solver_options is not None and not isinstance(solver_options, dict):
-            raise ValueError("solver_options must be a dict")
+            raise ArgumentTypeError(f"model must be an mpcc.Model, got {type(model).__name__}")
+        if options is None:
+            options = MPCOptions()
+        elif isinstance(options, dict):
+            options = MPCOptions().replace(**options)
+        elif not isinstance(options, MPCOptions):
+            raise ArgumentTypeError(f"options must be an MPCOptions (or a dict of its fields), "
+                                    f"got {type(options).__name__}")
+        if overrides:
+            options = options.replace(**overrides)
+        if options.backend not in available_backends():
+            raise ValueError(f"backend {options.backend!r} is not available in this CasADi build")
         nx, nu = model.nx, model.nu
+        Q = options.Q
         if Q is None:
             Q = 0.01 * np.eye(nx) + (10.0 - 0.01) * model.C.T @ model.C
-        if R is None:
-            R = 0.1 * np.eye(nu)
-        self.Q = _weight(Q, nx, "Q", definite=False)
-        self.R = _weight(R, nu, "R", definite=True)
-        if terminal == "ellipsoid":
-            if ingredients is None or not all(hasattr(ingredients, a) for a in ("P", "alpha", "K")):
-                raise ValueError("terminal='ellipsoid' needs ingredients with .P, .alpha and .K")
+        R = 0.1 * np.eye(nu) if options.R is None else options.R
+        Q = check_weight(Q, nx, "Q", definite=False)
+        R = check_weight(R, nu, "R", definite=True)
+        eps = model.mpc_norm_epsilon if options.norm_epsilon is None else options.norm_epsilon
+        ingredients = options.ingredients
+        if options.terminal == "ellipsoid":
             P = np.asarray(ingredients.P, dtype=float)
             K = np.asarray(ingredients.K, dtype=float)
             if P.shape != (nx, nx) or K.shape != (nu, nx):
                 raise ValueError(f"ingredients.P must be ({nx}, {nx}) and .K ({nu}, {nx}); "
                                  f"got {P.shape} and {K.shape}")
-            _weight(P, nx, "ingredients.P", definite=True)
+            check_weight(P, nx, "ingredients.P", definite=True, diagonal=False)
             if not (np.isfinite(float(ingredients.alpha)) and float(ingredients.alpha) > 0):
                 raise ValueError(f"ingredients.alpha must be positive, got {ingredients.alpha!r}")
             self._K = K
-        elif ingredients is not None:
-            raise ValueError(f"ingredients are only used with terminal='ellipsoid', not {terminal!r}")
+        self.options = options.replace(Q=Q, R=R, norm_epsilon=float(eps))
         self.model = model
-        self.horizon = int(horizon)
-        self.target_weight = target_weight
-        self.target_cost = target_cost
-        self.terminal = terminal
-        self.ingredients = ingredients
-        self.backend = backend
-        self.norm_epsilon = norm_epsilon
-        self.max_solver_iterations = max_solver_iterations
-        self.solver_options = dict(solver_options or {})
-        self.ocp = build_stage_ocp(model, self.horizon, self.Q, self.R, target_weight, target_cost,
-                                   terminal, ingredients, norm_epsilon)
+        self.ocp = build_stage_ocp(model, self.horizon, Q, R, self.target_weight, self.target_cost,
+                                   self.terminal, ingredients, self.norm_epsilon)
         self._perm_g, self._perm_x = self._dual_shift_maps()
         self._cost_fn = ca.Function("J", [self.ocp.nlp["x"], self.ocp.nlp["p"]], [self.ocp.nlp["f"]])
         # Only the chosen backend is built now.  IPOPT, the rescue of a failed fatrop
         # solve, is built on the first failure: most fatrop runs never need it, and
         # building it is a third of the start-up of a short run.
         self._solvers, self._buffers = {}, {}
-        self._buffer(backend)
-        self._steady_eval = _Buffered(self.ocp.xbar)
-        self._step_eval = _Buffered(model.function)
+        self._buffer(self.backend)
+        self._steady_eval = Buffered(self.ocp.xbar)
+        self._step_eval = Buffered(model.function)
+
+    # the options, read through (one place holds them)
+    horizon = property(lambda self: self.options.horizon, doc="int: the horizon N.")
+    Q = property(lambda self: self.options.Q, doc="(nx, nx) ndarray: the stage state weight.")
+    R = property(lambda self: self.options.R, doc="(nu, nu) ndarray: the stage input weight.")
+    target_weight = property(lambda self: self.options.target_weight, doc="float: w_t.")
+    target_cost = property(lambda self: self.options.target_cost, doc="str: the target cost.")
+    terminal = property(lambda self: self.options.terminal, doc="str: the terminal ingredient.")
+    ingredients = property(lambda self: self.options.ingredients, doc="the terminal ingredients or None.")
+    backend = property(lambda self: self.options.backend, doc="str: the NLP solver.")
+    norm_epsilon = property(lambda self: self.options.norm_epsilon, doc="float: eps of the norm target cost.")
+    max_solver_iterations = property(lambda self: self.options.max_solver_iterations,
+                                     doc="int or None: the solver's iteration cap.")
+    solver_options = property(lambda self: dict(self.options.solver_options or {}),
+                              doc="dict: extra solver options.")
 
     # ---------------------------------------------------------------- backends
     def _buffer(self, name):
@@ -350,8 +223,8 @@ class TrackingMPC:
             # x_N = x_bar(w) propagated backwards through the dynamics) before fatrop
             # projects the Hessian onto its null space.  With the default threshold
             # some warm starts make fatrop 1.1.8 loop forever in the inertia
-            # correction of its first iteration (see the backend notes of
-            # TrackingMPC); 1e-4 lets it classify that block as rank-deficient and
+            # correction of its first iteration (see
+            # docs/backend_notes.md); 1e-4 lets it classify that block as rank-deficient and
             # regularise it (delta_c).  Measured: the 25-robot case hangs with
             # <= 1e-5, the 100-robot case with <= 1e-4; >= 2e-4 makes fatrop part
             # from IPOPT's local optimum in the unit tests, hence 1e-4 (a partial
@@ -369,17 +242,8 @@ class TrackingMPC:
         return opts
 
     def _make_buffer(self, solver):
-        buf, trigger = solver.buffer()
         fixed = {"lbx": self.ocp.lbx, "ubx": self.ocp.ubx, "lbg": self.ocp.lbg, "ubg": self.ocp.ubg}
-        ins = {}
-        for i, key in enumerate(solver.name_in()):
-            ins[key] = np.array(fixed[key], dtype=float) if key in fixed else np.zeros(solver.nnz_in(i))
-            buf.set_arg(i, memoryview(ins[key]))
-        outs = {}
-        for i, key in enumerate(solver.name_out()):
-            outs[key] = np.zeros(solver.nnz_out(i))
-            buf.set_res(i, memoryview(outs[key]))
-        return buf, trigger, ins, outs
+        return Buffered(solver, fixed)
 
     def _make_solver(self, backend):
         try:
@@ -455,8 +319,8 @@ class TrackingMPC:
         m = self.model
         x0 = m.validate_state(x0, "x0")
         reference = np.asarray(reference, dtype=float)
-        if reference.shape != (m.p,):
-            raise ValueError(f"reference must have shape ({m.p},), got {reference.shape}")
+        if reference.shape != (m.n_pos,):
+            raise ValueError(f"reference must have shape ({m.n_pos},), got {reference.shape}")
         if not np.all(np.isfinite(reference)):
             raise ValueError(f"reference has non-finite entries: {reference}")
         return x0, reference
@@ -535,7 +399,8 @@ class TrackingMPC:
         order = [self.backend] + (["ipopt"] if self.backend != "ipopt" else [])
         total_time, total_iter, words = 0.0, 0, []
         for name in order:
-            buf, trigger, ins, outs = self._buffer(name)
+            buf = self._buffer(name)
+            ins, outs = buf.inputs, buf.outputs
             np.copyto(ins["x0"], z_init)
             np.copyto(ins["p"], p)
             if lam_g is None:
@@ -546,7 +411,7 @@ class TrackingMPC:
                 np.copyto(ins["lam_x0"], lam_x)
             t0 = time.perf_counter()
             try:
-                trigger()
+                buf.run()
                 stats = buf.stats()  # the buffer evaluates in its own solver memory
                 ok = bool(stats.get("success", False))
                 word = str(stats.get("unified_return_status" if name == "fatrop" else "return_status",
@@ -715,3 +580,14 @@ def closed_loop(mpc, x0, reference, steps):
         inputs.append(sol.u0)
         states.append(model.step(states[-1], sol.u0))
     return ClosedLoop(np.array(states), np.array(inputs), sols, reference)
+
+
+def available_backends():
+    """The MPC backends this CasADi build can construct, fastest first.
+
+    Returns
+    -------
+    list of str
+    """
+    order = ("fatrop", "ipopt")
+    return [b for b in order if b in BACKENDS and ca.has_nlpsol(b)]

@@ -18,10 +18,12 @@ constraints), :class:`Unicycle` and the holonomic :class:`DragDoubleIntegrator`
 from __future__ import annotations
 
 import math
-import threading
 
 import casadi as ca
 import numpy as np
+
+from .._casadi import ThreadLocalBuffered
+from .._validate import ArgumentTypeError, as_matrix, as_vector, check_positive
 
 __all__ = [
     "Bicycle",
@@ -40,28 +42,13 @@ def _is_symbolic(*args):
 
 
 def _as_matrix(value, name, cols=None):
-    arr = np.asarray(value, dtype=float)
-    if arr.ndim == 1 and cols is not None and arr.size == cols:
-        arr = arr.reshape(1, cols)
-    if arr.ndim != 2:
-        raise ValueError(f"{name} must be a 2-D array, got shape {arr.shape}")
-    if cols is not None and arr.shape[1] != cols:
-        raise ValueError(f"{name} must have {cols} columns, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains non-finite entries")
-    return arr
+    return as_matrix(value, name, cols=cols)
 
 
 def _as_vector(value, name, size=None, allow_inf=False):
-    arr = np.asarray(value, dtype=float).reshape(-1) if np.ndim(value) <= 1 else None
-    if arr is None:
+    if np.ndim(value) > 1:
         raise ValueError(f"{name} must be a 1-D array, got shape {np.shape(value)}")
-    if size is not None and arr.size != size:
-        raise ValueError(f"{name} must have {size} entries, got {arr.size}")
-    bad = np.isnan(arr) if allow_inf else ~np.isfinite(arr)
-    if np.any(bad):
-        raise ValueError(f"{name} has non-finite entry at index {int(np.flatnonzero(bad)[0])}")
-    return arr
+    return as_vector(value, name, size=size, allow_inf=allow_inf)
 
 
 def box_polytope(lower, upper, names=None):
@@ -127,8 +114,9 @@ class Model:
         CasADi ``SX`` symbols; numeric calls go through the traced function.
     nx, nu : int
         State and input sizes.
-    C : (p, nx) array_like
-        Position selector, ``p = C x``.
+    C : (n_pos, nx) array_like, optional
+        Position selector, ``p = C x``.  None for dynamics without a position
+        (:meth:`from_function`); such a model cannot join a fleet.
     A_x, b_x : (m_x, nx), (m_x,) array_like, optional
         State polytope ``A_x x <= b_x`` (default: unconstrained).
     A_u, b_u : (m_u, nu), (m_u,) array_like, optional
@@ -150,11 +138,21 @@ class Model:
 
     Attributes
     ----------
-    nx, nu, p : int
+    nx, nu : int
+        State and input sizes.
+    n_pos : int
+        Size of the position ``p = C x`` (2 for a planar robot; 0 for a model without one).
     C : (p, nx) ndarray
     A_x, b_x, A_u, b_u : ndarray
     function : casadi.Function
         ``f`` traced on SX, ``(x, u) -> x+``.
+    region : ConvexPolygon or None
+        The region added to the state constraints by :meth:`with_region`.
+
+    Notes
+    -----
+    Models pickle (the traced CasADi functions carry the dynamics), so they can
+    be sent to worker processes.
     """
 
     # default smoothing eps of TrackingMPC's norm target cost for this model
@@ -165,7 +163,7 @@ class Model:
                  name="model", state_names=None, input_names=None,
                  state_labels=None, input_labels=None):
         if not callable(f):
-            raise ValueError("f must be callable f(x, u)")
+            raise ArgumentTypeError(f"f must be callable f(x, u), got {type(f).__name__}")
         for label, val in (("nx", nx), ("nu", nu), ("n_steady", n_steady)):
             if isinstance(val, bool) or int(val) != val or val < (0 if label == "n_steady" else 1):
                 raise ValueError(f"{label} must be a {'non-negative' if label == 'n_steady' else 'positive'} integer, got {val!r}")
@@ -173,20 +171,21 @@ class Model:
         self.name = str(name)
         self.state_names = self._names(state_names, self.nx, "x", "state_names")
         self.input_names = self._names(input_names, self.nu, "u", "input_names")
-        self.C = _as_matrix(C, "C", cols=self.nx)
-        self.p = self.C.shape[0]
+        self.region = None  # the polygon added by with_region, if any
+        self.C = np.zeros((0, self.nx)) if C is None else _as_matrix(C, "C", cols=self.nx)
+        self.n_pos = self.C.shape[0]
         self.A_x, self.b_x, self.state_labels = self._polytope(A_x, b_x, self.nx, "A_x", "b_x", state_labels)
         self.A_u, self.b_u, self.input_labels = self._polytope(A_u, b_u, self.nu, "A_u", "b_u", input_labels)
-        self._f = f
         xs, us = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu)
         try:
             fx = ca.vec(ca.SX(f(xs, us)))
         except Exception as exc:  # a user f that cannot be traced is a usage error
             raise ValueError(f"f(x, u) could not be evaluated on CasADi symbols: {exc}") from exc
         if fx.numel() != self.nx:
-            raise ValueError(f"f(x, u) returns {fx.numel()} entries, expected nx = {self.nx}")
+            raise ValueError(f"f(x, u) returns {fx.numel()} entries, expected nx = {self.nx} "
+                             f"(f must return nx = {self.nx} values)")
         self.function = ca.Function(f"{self.name}_f", [xs, us], [fx], ["x", "u"], ["x_next"])
-        self._steady = steady_state
+        self._evaluator = ThreadLocalBuffered(self.function)
         if steady_state is None:
             if self.n_steady:
                 raise ValueError("n_steady > 0 given without a steady_state parametrisation")
@@ -202,7 +201,7 @@ class Model:
             self.steady_upper = _as_vector(hi, "steady_upper", self.n_steady, allow_inf=True)
             if np.any(self.steady_lower > self.steady_upper):
                 raise ValueError("steady_lower must not exceed steady_upper")
-            rs, ss = ca.SX.sym("r", self.p), ca.SX.sym("s", self.n_steady)
+            rs, ss = ca.SX.sym("r", self.n_pos), ca.SX.sym("s", self.n_steady)
             try:
                 xb, ub = steady_state(rs, ss)
             except Exception as exc:
@@ -214,6 +213,26 @@ class Model:
             self.steady_function = ca.Function(f"{self.name}_steady", [rs, ss], [xb, ub],
                                                ["r", "s"], ["x_bar", "u_bar"])
             self._check_steady_parametrisation()
+
+    @classmethod
+    def from_function(cls, f, nx, nu, name="f"):
+        """A model of plain dynamics ``x+ = f(x, u)`` without position or constraints.
+
+        What :func:`mpcc.terminal_ingredients` and friends wrap a plain callable in.
+
+        Parameters
+        ----------
+        f : callable
+            ``f(x, u)`` written with CasADi operations.
+        nx, nu : int
+            State and input sizes.
+        name : str
+
+        Returns
+        -------
+        Model
+        """
+        return cls(f, nx, nu, None, name=name)
 
     # ----------------------------------------------------------------- helpers
     @staticmethod
@@ -245,7 +264,7 @@ class Model:
         lo = np.where(np.isfinite(self.steady_lower), self.steady_lower, -1.0)
         hi = np.where(np.isfinite(self.steady_upper), self.steady_upper, 1.0)
         for _ in range(5):
-            r = rng.uniform(-1.0, 1.0, self.p)
+            r = rng.uniform(-1.0, 1.0, self.n_pos)
             s = rng.uniform(lo, hi) if self.n_steady else np.zeros(0)
             xb, ub = self.steady_state(r, s)
             if not np.allclose(self.C @ xb, r, rtol=0, atol=1e-9):
@@ -287,27 +306,11 @@ class Model:
         Evaluated through the traced CasADi function, so it is the very same
         arithmetic the MPC predicts with.
         """
-        x = np.ascontiguousarray(self._vec(x, self.nx, "x"))
-        u = np.ascontiguousarray(self._vec(u, self.nu, "u"))
-        # A CasADi buffer evaluates in place: a plain Function call converts
-        # each NumPy argument to DM, which cost ~0.1 ms per step, a tenth of a
-        # warm solve.  One buffer per thread (the parallel fleet map steps in threads).
-        local = self.__dict__.get("_step_local")
-        if local is None:
-            local = self.__dict__.setdefault("_step_local", threading.local())
-        slot = getattr(local, "slot", None)
-        if slot is None:
-            buf, trigger = self.function.buffer()
-            slot = local.slot = (buf, trigger, np.zeros(self.nx), np.zeros(self.nu),
-                                 np.zeros(self.nx))
-        buf, trigger, xin, uin, out = slot
-        np.copyto(xin, x)
-        np.copyto(uin, u)
-        buf.set_arg(0, memoryview(xin))
-        buf.set_arg(1, memoryview(uin))
-        buf.set_res(0, memoryview(out))
-        trigger()
-        return out.copy()
+        x = self._vec(x, self.nx, "x")
+        u = self._vec(u, self.nu, "u")
+        # a buffered evaluation: a plain Function call converts each NumPy argument
+        # to DM, ~0.1 ms per step, a tenth of a warm solve (see mpcc._casadi)
+        return self._evaluator(x, u)[0]
 
     def simulate(self, x0, inputs):
         """Roll the dynamics out, ``inputs (K, nu) -> states (K+1, nx)``."""
@@ -338,7 +341,7 @@ class Model:
         if _is_symbolic(r, s):
             xb, ub = self.steady_function(r, s)
             return xb, ub
-        r = self._vec(r, self.p, "r")
+        r = self._vec(r, self.n_pos, "r")
         s = self._vec(s, self.n_steady, "s")
         xb, ub = self.steady_function(r, s)
         return np.asarray(xb, float).reshape(self.nx), np.asarray(ub, float).reshape(self.nu)
@@ -355,13 +358,14 @@ class Model:
         if not hasattr(region, "halfspaces"):
             raise ValueError("region must provide halfspaces() -> (A, b), e.g. a ConvexPolygon")
         A, b = region.halfspaces()
-        A = _as_matrix(A, "region A", cols=self.p)
+        A = _as_matrix(A, "region A", cols=self.n_pos)
         b = _as_vector(b, "region b", size=A.shape[0])
         new = object.__new__(type(self))
         new.__dict__.update(self.__dict__)
         new.A_x = np.vstack([self.A_x, A @ self.C])
         new.b_x = np.concatenate([self.b_x, b])
         new.state_labels = self.state_labels + [f"region facet {j}" for j in range(A.shape[0])]
+        new.region = region
         return new
 
     def _residual(self, A, b, z, n, name):
@@ -411,20 +415,6 @@ class Model:
                                  f"row {j} ({labels[j]}) by {excess[j]:.3g}")
         return z
 
-    def __getstate__(self):
-        # the user's Python callables may be lambdas; the traced CasADi functions
-        # carry everything needed and pickle (so models can go to worker processes)
-        state = dict(self.__dict__)
-        state.pop("_f", None)
-        state.pop("_steady", None)
-        state.pop("_step_local", None)  # per-thread evaluation buffers are rebuilt on demand
-        return state
-
-    def __setstate__(self, state):
-        self.__dict__.update(state)
-        self._f = self.function
-        self._steady = self.steady_function
-
     def __repr__(self):
         return (f"{type(self).__name__}(name={self.name!r}, nx={self.nx}, nu={self.nu}, "
                 f"state rows={self.A_x.shape[0]}, input rows={self.A_u.shape[0]}, n_steady={self.n_steady})")
@@ -434,13 +424,6 @@ def _selector(nx, p=2):
     C = np.zeros((p, nx))
     C[:, :p] = np.eye(p)
     return C
-
-
-def _positive(value, name):
-    value = float(value)
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return value
 
 
 class Bicycle(Model):
@@ -471,12 +454,13 @@ class Bicycle(Model):
 
     def __init__(self, Ts=0.1, L=0.005, gamma_max=math.pi / 2.1, theta_max=math.pi,
                  v_max=1.0, delta_max=1.0):
-        self.Ts, self.L = _positive(Ts, "Ts"), _positive(L, "L")
-        gamma_max = _positive(gamma_max, "gamma_max")
+        self.Ts, self.L = check_positive(Ts, "Ts"), check_positive(L, "L")
+        gamma_max = check_positive(gamma_max, "gamma_max")
         if gamma_max >= math.pi / 2:
             raise ValueError(f"gamma_max must be below pi/2 (tan is unbounded there), got {gamma_max}")
-        theta_max = _positive(theta_max, "theta_max")
-        v_max, delta_max = _positive(v_max, "v_max"), _positive(delta_max, "delta_max")
+        theta_max = check_positive(theta_max, "theta_max")
+        v_max, delta_max = check_positive(v_max, "v_max"), check_positive(delta_max, "delta_max")
+        self.gamma_max, self.theta_max, self.v_max, self.delta_max = gamma_max, theta_max, v_max, delta_max
         Ts_, L_ = self.Ts, self.L
 
         def f(x, u):
@@ -499,6 +483,18 @@ class Bicycle(Model):
                          state_labels=lx, input_labels=lu)
 
 
+    def limits(self):
+        """The bounds a motion is measured against: ``{"speed", "steering", "steering_rate"}``.
+
+        Returns
+        -------
+        dict of str -> float
+            |v| <= v_max, |gamma| <= gamma_max, |delta| <= delta_max (the turn rate has
+            no bound of its own).
+        """
+        return {"speed": self.v_max, "steering": self.gamma_max, "steering_rate": self.delta_max}
+
+
 class Unicycle(Model):
     """Unicycle, explicit Euler: ``x = (px, py, theta)``, ``u = (v, omega)``.
 
@@ -512,9 +508,9 @@ class Unicycle(Model):
     """
 
     def __init__(self, Ts=0.1, v_max=1.0, omega_max=2.0, theta_max=math.pi):
-        self.Ts = _positive(Ts, "Ts")
-        v_max, omega_max = _positive(v_max, "v_max"), _positive(omega_max, "omega_max")
-        theta_max = _positive(theta_max, "theta_max")
+        self.Ts = check_positive(Ts, "Ts")
+        v_max, omega_max = check_positive(v_max, "v_max"), check_positive(omega_max, "omega_max")
+        theta_max = check_positive(theta_max, "theta_max")
         Ts_ = self.Ts
 
         def f(x, u):
@@ -567,12 +563,12 @@ class DragDoubleIntegrator(Model):
     mpc_norm_epsilon = 1e-3
 
     def __init__(self, Ts=0.1, drag=0.5, v_max=1.0, a_max=1.0):
-        self.Ts = _positive(Ts, "Ts")
+        self.Ts = check_positive(Ts, "Ts")
         drag = float(drag)
         if not (math.isfinite(drag) and drag >= 0):
             raise ValueError(f"drag must be a non-negative finite number, got {drag!r}")
         self.drag = drag
-        v_max, a_max = _positive(v_max, "v_max"), _positive(a_max, "a_max")
+        v_max, a_max = check_positive(v_max, "v_max"), check_positive(a_max, "a_max")
         Ts_ = self.Ts
 
         def f(x, u):
@@ -618,7 +614,7 @@ def check_position_invariance(model, samples=200, scale=1.0, seed=0):
         raise ValueError("model must be an mpcc.Model")
     if int(samples) != samples or samples < 1:
         raise ValueError(f"samples must be a positive integer, got {samples!r}")
-    scale = _positive(scale, "scale")
+    scale = check_positive(scale, "scale")
     rng = np.random.default_rng(seed)
     psi = np.linalg.pinv(model.C)
 
@@ -640,7 +636,7 @@ def check_position_invariance(model, samples=200, scale=1.0, seed=0):
     worst = 0.0
     for _ in range(int(samples)):
         x, u = rng.uniform(xlo, xhi), rng.uniform(ulo, uhi)
-        p = rng.uniform(-10 * scale, 10 * scale, model.p)
+        p = rng.uniform(-10 * scale, 10 * scale, model.n_pos)
         lhs = model.step(x + psi @ p, u)
         rhs = model.step(x, u) + psi @ p
         worst = max(worst, float(np.max(np.abs(lhs - rhs))) / (1.0 + np.max(np.abs(p))))

@@ -63,9 +63,9 @@ def paper_setup(horizon=20):
     -------
     PaperSetup
     """
-    from .coverage import coverage_cost
-    from .geometry import ConvexPolygon
-    from .models import Bicycle
+    from ..control.models import Bicycle
+    from ..coverage.cost import coverage_cost
+    from ..coverage.geometry import ConvexPolygon
 
     region = ConvexPolygon.box(0.0, 0.0, 1.0, 1.0)
     x0 = np.array([[px, py, 0.0, 0.0] for px, py in PAPER_POSITIONS])
@@ -106,17 +106,6 @@ heading bound |theta| <= pi then lets an applied state reach
 """
 
 
-def available_backends():
-    """MPC backends that can be built on this machine, fastest first."""
-    import casadi
-
-    from .mpc import BACKENDS
-
-    order = [b for b in ("fatrop", "ipopt") if b in BACKENDS] + \
-        [b for b in BACKENDS if b not in ("fatrop", "ipopt")]
-    return [b for b in order if casadi.has_nlpsol(b)]
-
-
 def default_backend():
     """The backend :func:`reproduce_paper` uses when ``backend=None``.
 
@@ -125,6 +114,8 @@ def default_backend():
     same end of the reproduction (cost at k = 100 within 1e-4, the same grid)
     is checked by ``tests/test_paper.py``.
     """
+    from ..control.mpc import available_backends
+
     backends = available_backends()
     return "fatrop" if "fatrop" in backends else "ipopt"
 
@@ -154,7 +145,7 @@ def reproduce_paper(iterations=PAPER_ITERATIONS, backend=None, max_solver_iterat
     FleetResult
         With ``metadata["optimal_cost"]`` = H at the 2 x 2 grid.
     """
-    from .fleet import simulate_mpcc
+    from ..fleet.simulate import simulate_mpcc
 
     setup = paper_setup(horizon=horizon)
     if backend is None:
@@ -206,7 +197,7 @@ class BicycleDemands:
                 "steering_rate": float(self.steering_rate.max(initial=0.0))}
 
 
-def bicycle_demands(positions, Ts=0.1, L=0.005, theta0=None):
+def bicycle_demands(positions, bicycle=None, theta0=None):
     """What following ``positions`` exactly would demand of the bicycle (7).
 
     Parameters
@@ -214,8 +205,8 @@ def bicycle_demands(positions, Ts=0.1, L=0.005, theta0=None):
     positions : (K+1, M, 2) array_like
         A position sequence, e.g. Lloyd iterates ``LloydResult.positions``
         (single integrators that jump to their centroid in one step).
-    Ts, L : float
-        Sampling time and wheelbase of (7).
+    bicycle : Bicycle, optional
+        The robot (its sampling time and wheelbase); default the paper's ``Bicycle()``.
     theta0 : (M,) array_like, optional
         Initial headings (default 0, as in Section 6).
 
@@ -226,8 +217,7 @@ def bicycle_demands(positions, Ts=0.1, L=0.005, theta0=None):
     p = np.asarray(positions, dtype=float)
     if p.ndim != 3 or p.shape[2] != 2 or p.shape[0] < 2 or not np.all(np.isfinite(p)):
         raise ValueError(f"positions must be a finite (K+1, M, 2) array with K >= 1, got {p.shape}")
-    if not (Ts > 0 and L > 0):
-        raise ValueError(f"Ts and L must be positive, got Ts={Ts!r}, L={L!r}")
+    Ts, L = _bicycle(bicycle)
     K, M = p.shape[0] - 1, p.shape[1]
     th = np.zeros(M) if theta0 is None else np.asarray(theta0, float).reshape(M)
     step = np.diff(p, axis=0)
@@ -255,15 +245,15 @@ def bicycle_demands(positions, Ts=0.1, L=0.005, theta0=None):
                           steering_rate=np.abs(np.diff(gamma, axis=0)) / Ts)
 
 
-def applied_demands(result, Ts=0.1):
+def applied_demands(result, bicycle=None):
     """Largest speed, turn rate, steering angle and steering rate a bicycle run used.
 
     Parameters
     ----------
     result : FleetResult
         A run of bicycles (7): states ``(px, py, theta, gamma)``, inputs ``(v, delta)``.
-    Ts : float
-        Sampling time.
+    bicycle : Bicycle, optional
+        The robot (its sampling time); default the paper's ``Bicycle()``.
 
     Returns
     -------
@@ -271,6 +261,7 @@ def applied_demands(result, Ts=0.1):
         The keys of :meth:`BicycleDemands.maxima`, measured on the applied
         states and inputs.
     """
+    Ts, _ = _bicycle(bicycle)
     s, u = np.asarray(result.states), np.asarray(result.inputs)
     if s.shape[-1] != 4 or u.shape[-1] != 2:
         raise ValueError(f"expects bicycle states (.., 4) and inputs (.., 2), got {s.shape}, {u.shape}")
@@ -280,5 +271,12 @@ def applied_demands(result, Ts=0.1):
             "steering_rate": float(np.abs(u[..., 1]).max(initial=0.0))}
 
 
-BICYCLE_LIMITS = {"speed": 1.0, "steering": math.pi / 2.1, "steering_rate": 1.0}
-"""Section 6's bounds |v| <= 1, |gamma| <= pi/2.1, |delta| <= 1 (turn rate: no bound of its own)."""
+def _bicycle(bicycle):
+    """(Ts, L) of a Bicycle (the paper's by default)."""
+    from ..control.models import Bicycle
+
+    if bicycle is None:
+        bicycle = Bicycle()
+    if not isinstance(bicycle, Bicycle):
+        raise ValueError(f"bicycle must be an mpcc.Bicycle, got {type(bicycle).__name__}")
+    return bicycle.Ts, bicycle.L

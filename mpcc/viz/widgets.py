@@ -69,7 +69,7 @@ def fleet_explorer(result, density=None):
     import ipywidgets as w
     import matplotlib.pyplot as plt
 
-    from .fleet_plots import plot_cost_history, plot_snapshot
+    from .fleet import plot_cost_history, plot_snapshot
 
     K = result.iterations
     k_slider = w.IntSlider(value=min(1, K), min=0, max=K, step=1, description="iteration k",
@@ -146,7 +146,7 @@ DENSITIES = ("uniform", "bump at (0.7, 0.7)", "two bumps")
 
 
 def _density(name):
-    from .density import GaussianMixture
+    from ..coverage.density import GaussianMixture
 
     if name == "uniform":
         return None
@@ -193,9 +193,9 @@ def rerun_panel(positions=None, robots=4, horizon=20, iterations=40, density="un
     import ipywidgets as w
     import matplotlib.pyplot as plt
 
-    from .fleet import simulate_mpcc
-    from .fleet_plots import plot_cost_history, plot_trajectories
-    from .paper import PAPER_MPC_OPTIONS, paper_setup
+    from ..experiments.paper import PAPER_MPC_OPTIONS, paper_setup
+    from ..fleet.simulate import simulate_mpcc
+    from .fleet import plot_cost_history, plot_trajectories
 
     text = "" if positions is None else "; ".join(
         f"{x:g}, {y:g}" for x, y in np.asarray(positions, float).reshape(-1, 2))

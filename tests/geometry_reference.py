@@ -1,6 +1,6 @@
-"""Independent references for the geometry tests (a helper module, no tests here) (plain all-pairs clipping in numpy).
+"""Independent references for the geometry tests: plain all-pairs clipping in numpy (a helper module).
 
-Deliberately written differently from ``mpcc.geometry``: every other robot's
+Deliberately written differently from ``mpcc.coverage.geometry``: every other robot's
 bisector clips the cell, in index order, with numpy arithmetic in the physical
 frame. Slow (O(M^2)) and only for small M.
 """

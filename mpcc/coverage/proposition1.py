@@ -24,8 +24,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .coverage import _centroids_and_cost
-from .geometry import _as_points, _check_int, _check_positions, _check_region, _check_tol
+from .._validate import as_points, check_int, check_positive, check_tol
+from .cost import _centroids_and_cost
+from .geometry import _check_positions, _check_region
 
 __all__ = ["Proposition1Report", "check_proposition1", "lloyd_map", "damped_lloyd_map",
            "speed_limited_map", "one_at_a_time_map"]
@@ -67,14 +68,6 @@ class Proposition1Report:
         return len(self.dist_T)
 
 
-def _positive(value, name, upper=None):
-    v = float(value)
-    if not np.isfinite(v) or v <= 0 or (upper is not None and v > upper):
-        rng = f"in (0, {upper}]" if upper is not None else "positive and finite"
-        raise ValueError(f"{name} must be {rng}, got {value!r}")
-    return v
-
-
 def check_proposition1(T, positions, region, density=None, iterations=50, tol=1e-9):
     """Iterate a map and check conditions (1) and (2) of Proposition 1 at each iterate.
 
@@ -107,8 +100,8 @@ def check_proposition1(T, positions, region, density=None, iterations=50, tol=1e
     """
     if not callable(T):
         raise ValueError(f"T must be a callable map from (M, 2) positions to (M, 2), got {type(T).__name__}")
-    iterations = _check_int(iterations, "iterations", 1)
-    tol = _check_tol(tol)
+    iterations = check_int(iterations, "iterations", 1)
+    tol = check_tol(tol)
     p = _check_positions(positions, region)
     m = len(p)
     slack = tol * region.diameter
@@ -119,7 +112,7 @@ def check_proposition1(T, positions, region, density=None, iterations=50, tol=1e
     for k in range(iterations):
         c, cost = _centroids_and_cost(path[-1], region, density, check=False)
         costs.append(cost)
-        q = _as_points(T(path[-1].copy()), f"T(p) at iteration {k}", "robot")
+        q = as_points(T(path[-1].copy()), f"T(p) at iteration {k}", "robot")
         if q.shape != (m, 2):
             raise ValueError(f"T(p) at iteration {k} has shape {q.shape}, expected ({m}, 2)")
         dt = np.linalg.norm(q - c, axis=1)
@@ -192,7 +185,7 @@ def damped_lloyd_map(region, lam, density=None):
     -------
     callable
     """
-    lam = _positive(lam, "lam")
+    lam = check_positive(lam, "lam")
     c = _centroid_fn(region, density)
 
     def T(p):
@@ -218,7 +211,7 @@ def speed_limited_map(region, max_step, density=None):
     -------
     callable
     """
-    d = _positive(max_step, "max_step")
+    d = check_positive(max_step, "max_step")
     c = _centroid_fn(region, density)
 
     def T(p):
@@ -249,7 +242,7 @@ def one_at_a_time_map(region, density=None, start=0):
     -------
     callable
     """
-    start = _check_int(start, "start", 0)
+    start = check_int(start, "start", 0)
     c = _centroid_fn(region, density)
     state = {"k": start}
 

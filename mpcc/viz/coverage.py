@@ -8,22 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .coverage import partition as _partition
-from .geometry import ConvexPolygon, _check_region
+from ..coverage.cost import partition as _partition
+from ..coverage.geometry import ConvexPolygon, _check_region
+from ._axes import closed, new_axes
 
 __all__ = ["plot_partition", "plot_cost", "plot_density", "plot_proposition1"]
-
-
-def _axes(ax):
-    if ax is None:
-        import matplotlib.pyplot as plt
-
-        _, ax = plt.subplots(figsize=(4.5, 4.5))
-    return ax
-
-
-def _closed(vertices):
-    return np.vstack([vertices, vertices[:1]])
 
 
 def plot_partition(positions, region, density=None, ax=None, show_centroids=True, show_density=False,
@@ -58,13 +47,13 @@ def plot_partition(positions, region, density=None, ax=None, show_centroids=True
     """
     _check_region(region)
     part = _partition(positions, region, density)
-    ax = _axes(ax)
+    ax = new_axes(ax)
     if show_density and density is not None:
         plot_density(density, region, ax=ax, colorbar=False)
     for cell in part.cells:
-        v = _closed(cell.vertices)
+        v = closed(cell.vertices)
         ax.plot(v[:, 0], v[:, 1], color=cell_color, lw=linewidth)
-    rv = _closed(region.vertices)
+    rv = closed(region.vertices)
     ax.plot(rv[:, 0], rv[:, 1], color=cell_color, lw=2 * linewidth)
     p = part.positions
     if show_robots:
@@ -113,7 +102,7 @@ def plot_cost(costs, optimum=None, ax=None, log=True, label="H", **line_kwargs):
         raise ValueError(f"costs must be a non-empty 1-d array, got shape {h.shape}")
     if not np.isfinite(h).all():
         raise ValueError(f"costs[{int(np.flatnonzero(~np.isfinite(h))[0])}] is not finite")
-    ax = _axes(ax)
+    ax = new_axes(ax)
     y = h if optimum is None else h - float(optimum)
     if log:
         y = np.where(y > 0, y, np.nan)
@@ -144,13 +133,13 @@ def plot_density(density, region, ax=None, resolution=200, cmap="Greens", colorb
     -------
     matplotlib Axes
     """
-    from .density import evaluate_density
+    from ..coverage.density import evaluate_density
 
     if not isinstance(region, ConvexPolygon):
         raise ValueError(f"region must be a ConvexPolygon, got {type(region).__name__}")
     if int(resolution) < 2:
         raise ValueError(f"resolution must be >= 2, got {resolution}")
-    ax = _axes(ax)
+    ax = new_axes(ax)
     xmin, ymin, xmax, ymax = region.bounds
     xs, ys = np.linspace(xmin, xmax, int(resolution)), np.linspace(ymin, ymax, int(resolution))
     X, Y = np.meshgrid(xs, ys)
@@ -187,7 +176,7 @@ def plot_proposition1(report, ax=None, label=None, **scatter_kwargs):
 
     dp = np.asarray(report.dist_p, dtype=float).ravel()
     dt = np.asarray(report.dist_T, dtype=float).ravel()
-    ax = _axes(ax)
+    ax = new_axes(ax)
     bad = np.zeros(np.shape(report.dist_p), dtype=bool)
     for k, i, cond in report.violations:
         if cond == 1:

@@ -11,43 +11,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mpc import ClosedLoop, TrackingMPC, closed_loop
+from ..control.mpc import ClosedLoop, TrackingMPC, closed_loop
+from ._axes import closed, new_axes
 
 __all__ = ["MPCTuningPanel", "plot_closed_loop", "plot_margins", "plot_solve_times"]
 
 
-def _axes(ax):
-    if ax is None:
-        import matplotlib.pyplot as plt
-
-        _, ax = plt.subplots(figsize=(5, 5))
-    return ax
-
-
 def _region_outline(ax, model):
-    """Draw the region rows of the state polytope if the model came from with_region."""
-    rows = [j for j, lab in enumerate(model.state_labels) if lab.startswith("region facet")]
-    if not rows:
+    """Shade the region the model was constrained to by ``with_region`` (if any)."""
+    region = getattr(model, "region", None)
+    if region is None:
         return
-    from scipy.spatial import HalfspaceIntersection
-
-    A = model.A_x[rows][:, :2] if model.C.shape[0] == 2 else None
-    if A is None:
-        return
-    b = model.b_x[rows]
-    try:
-        # any interior point works; the Chebyshev centre is found by a tiny LP
-        from scipy.optimize import linprog
-
-        norms = np.linalg.norm(A, axis=1)
-        lp = linprog(np.r_[0, 0, -1], A_ub=np.c_[A, norms], b_ub=b, bounds=[(None, None)] * 2 + [(0, None)])
-        hs = HalfspaceIntersection(np.c_[A, -b], lp.x[:2])
-        pts = hs.intersections
-        c = pts.mean(axis=0)
-        pts = pts[np.argsort(np.arctan2(pts[:, 1] - c[1], pts[:, 0] - c[0]))]
-        ax.fill(pts[:, 0], pts[:, 1], facecolor="0.95", edgecolor="k", lw=1, zorder=0)
-    except Exception:  # a drawing aid only: an unbounded region is simply not drawn
-        pass
+    v = closed(region.vertices)
+    ax.fill(v[:, 0], v[:, 1], facecolor="0.95", edgecolor="k", lw=1, zorder=0)
 
 
 def plot_closed_loop(result, model, predictions_every=5, ax=None):
@@ -67,7 +43,7 @@ def plot_closed_loop(result, model, predictions_every=5, ax=None):
     """
     if not isinstance(result, ClosedLoop):
         raise ValueError("result must be a ClosedLoop (from mpcc.mpc.closed_loop)")
-    ax = _axes(ax)
+    ax = new_axes(ax, (5, 5))
     _region_outline(ax, model)
     C = model.C
     for k, sol in enumerate(result.solutions):
@@ -92,7 +68,7 @@ def plot_margins(result, model, ax=None):
 
     Negative would be a violation.  Returns the Axes.
     """
-    ax = _axes(ax)
+    ax = new_axes(ax, (5, 5))
     xs, us = result.margins(model)
     ax.plot(np.arange(len(xs)), xs, label="state margin")
     ax.plot(np.arange(len(us)), us, label="input margin")
@@ -105,7 +81,7 @@ def plot_margins(result, model, ax=None):
 
 def plot_solve_times(results, ax=None):
     """Per-step solve times [ms] of several closed loops, ``results = {label: ClosedLoop}``."""
-    ax = _axes(ax)
+    ax = new_axes(ax, (5, 5))
     for label, res in results.items():
         t = res.solve_times * 1e3
         ax.plot(np.arange(len(t)), t, ".-", lw=0.8, label=f"{label} (median {np.median(t):.2f} ms)")

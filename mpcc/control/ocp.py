@@ -24,7 +24,7 @@ Cost (5), summed from l = 0 so that u_0 is penalised too::
 with ``l_N = |.|_P^2`` for the ellipsoid terminal set and 0 otherwise, and
 ``l_t = w_t |.|^2`` (quadratic) or ``w_t (sqrt(|.|^2 + eps^2) - eps)`` (norm: a
 smoothed Euclidean norm, Ferramosca's exact-penalty offset cost; eps is
-documented in :class:`mpcc.TrackingMPC`).
+documented in :class:`mpcc.MPCOptions`).
 """
 
 from __future__ import annotations
@@ -137,10 +137,10 @@ class _Builder:
 def _steady_map(model):
     """Symbols w and expressions (x_bar, u_bar, r_bar) of the artificial steady state."""
     if model.steady_function is not None:
-        nw = model.p + model.n_steady
+        nw = model.n_pos + model.n_steady
         w = ca.SX.sym("w", nw)
-        xb, ub = model.steady_function(w[:model.p], w[model.p:])
-        return w, xb, ub, w[:model.p], None
+        xb, ub = model.steady_function(w[:model.n_pos], w[model.n_pos:])
+        return w, xb, ub, w[:model.n_pos], None
     nw = model.nx + model.nu
     w = ca.SX.sym("w", nw)
     xb, ub = w[:model.nx], w[model.nx:]
@@ -171,7 +171,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     N, nx, nu = horizon, model.nx, model.nu
     B = _Builder()
     x0p = ca.SX.sym("x0", nx)
-    rp = ca.SX.sym("r", model.p)
+    rp = ca.SX.sym("r", model.n_pos)
     wsym, xb_e, ub_e, rb_e, ss_res = _steady_map(model)
     nw = wsym.numel()
     steady = ca.Function("steady", [wsym], [xb_e, ub_e, rb_e], ["w"], ["x_bar", "u_bar", "r_bar"])
@@ -210,7 +210,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
             if model.A_u.shape[0]:
                 B.upper(model.A_u @ ub, bu - tight_u, [wk], [iw], "steady-state u_bar in U")
             if model.steady_function is not None and model.n_steady:
-                B._bound(iw[model.p:], lo=model.steady_lower + margin, hi=model.steady_upper - margin)
+                B._bound(iw[model.n_pos:], lo=model.steady_lower + margin, hi=model.steady_upper - margin)
             if ss_res is not None:                              # (4h), implicit form only
                 B.equal(ca.substitute(ss_res, wsym, wk))
             d = rb - rp

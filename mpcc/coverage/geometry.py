@@ -44,6 +44,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import Delaunay, QhullError, cKDTree
 
+from .._validate import ArgumentTypeError, as_points
+
 __all__ = [
     "ConvexPolygon",
     "voronoi_cells",
@@ -58,21 +60,6 @@ POSITION_TOL = 1e-9
 COINCIDENCE_TOL = 1e-10
 # Relative size below which polygon features (edges, turns, areas) count as zero.
 _SHAPE_TOL = 1e-12
-
-
-def _as_points(array, name, what="point"):
-    """Convert to a float (K, 2) array, raising ValueError that names bad rows."""
-    try:
-        arr = np.array(array, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a numeric (K, 2) array: {exc}") from None
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise ValueError(f"{name} must have shape (K, 2), got shape {arr.shape}")
-    bad = ~np.isfinite(arr).all(axis=1)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise ValueError(f"{name}: {what} {i} is not finite: {arr[i].tolist()}")
-    return arr
 
 
 class ConvexPolygon:
@@ -103,7 +90,7 @@ class ConvexPolygon:
     def __init__(self, vertices):
         if isinstance(vertices, ConvexPolygon):
             vertices = vertices.vertices
-        v = _as_points(vertices, "vertices", "vertex")
+        v = as_points(vertices, "vertices", "vertex")
         n = len(v)
         if n < 3:
             raise ValueError(f"a polygon needs at least 3 vertices, got {n}")
@@ -250,28 +237,13 @@ class ConvexPolygon:
         """
         p = np.asarray(points, dtype=float)
         single = p.shape == (2,)
-        pts = _as_points(p.reshape(1, 2) if single else p, "points")
+        pts = as_points(p.reshape(1, 2) if single else p, "points")
         A, b = self.halfspaces()
         inside = np.all(pts @ A.T - b <= tol * self.diameter, axis=1)
         return bool(inside[0]) if single else inside
 
     def __repr__(self):
         return f"ConvexPolygon({self._vertices.tolist()})"
-
-
-def _check_int(value, name, minimum):
-    """An integer >= minimum (bools rejected), else ValueError naming the argument."""
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
-def _check_tol(value, name="tol"):
-    """A finite float >= 0, else ValueError."""
-    v = float(value)
-    if not (np.isfinite(v) and v >= 0):
-        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
-    return v
 
 
 def _convex_diameter(v):
@@ -303,7 +275,7 @@ def _convex_diameter(v):
 
 def _check_region(region):
     if not isinstance(region, ConvexPolygon):
-        raise ValueError(f"region must be a ConvexPolygon, got {type(region).__name__}")
+        raise ArgumentTypeError(f"region must be a ConvexPolygon, got {type(region).__name__}")
     return region
 
 
@@ -317,7 +289,7 @@ def _coincidence_error(positions, i, j):
 def _check_positions(positions, region):
     """Shape, finiteness, M >= 1 and inside-region checks (no coincidence check)."""
     _check_region(region)
-    p = _as_points(positions, "positions", "robot")
+    p = as_points(positions, "positions", "robot")
     if len(p) == 0:
         raise ValueError("positions is empty: need at least one robot (M >= 1)")
     A, b = region.halfspaces()

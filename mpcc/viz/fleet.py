@@ -10,18 +10,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._axes import new_axes
+
 ROBOT_COLOR = "tab:blue"
 CENTROID_COLOR = "tab:green"
 REFERENCE_COLOR = "tab:red"
-
-
-def _new_axes(ax, figsize=(4.5, 4.5)):
-    if ax is not None:
-        return ax
-    import matplotlib.pyplot as plt
-
-    _, ax = plt.subplots(figsize=figsize)
-    return ax
 
 
 def _check_iterate(result, k):
@@ -32,7 +25,7 @@ def _check_iterate(result, k):
 
 
 def _cells(ax, positions, region, density):
-    from .plotting import plot_partition
+    from .coverage import plot_partition
 
     plot_partition(positions, region, density=density, ax=ax)
 
@@ -61,7 +54,7 @@ def plot_snapshot(result, k, ax=None, density=None, references=False, prediction
     matplotlib Axes
     """
     k = _check_iterate(result, k)
-    ax = _new_axes(ax)
+    ax = new_axes(ax)
     region = result.region_polygon()
     p = result.positions[k]
     _cells(ax, p, region, density)
@@ -119,7 +112,7 @@ def plot_cost_history(result, ax=None, optimal_cost=None):
     -------
     matplotlib Axes
     """
-    ax = _new_axes(ax, figsize=(6, 3.5))
+    ax = new_axes(ax, figsize=(6, 3.5))
     k = np.arange(result.iterations + 1)
     ax.plot(k, result.costs, "-", color=ROBOT_COLOR, lw=1.5, label="coverage cost $H$")
     upd = np.flatnonzero(result.updated) + 1  # the gate of iteration k acts on iterate k + 1
@@ -140,16 +133,16 @@ def plot_cost_history(result, ax=None, optimal_cost=None):
 def plot_cost_gap(result, ax=None, optimal_cost=None):
     """The gap H(p(k)) - H* on a log scale, with the reference updates marked.
 
-    Uses :func:`mpcc.plotting.plot_cost`; needs the optimum (from the result's
+    Uses :func:`mpcc.plot_cost`; needs the optimum (from the result's
     metadata or ``optimal_cost``), else plots H itself on a log scale.
 
     Returns
     -------
     matplotlib Axes
     """
-    from .plotting import plot_cost
+    from .coverage import plot_cost
 
-    ax = _new_axes(ax, figsize=(6, 3.5))
+    ax = new_axes(ax, figsize=(6, 3.5))
     opt = optimal_cost if optimal_cost is not None else result.metadata.get("optimal_cost")
     plot_cost(result.costs, optimum=opt, ax=ax, log=True, color=ROBOT_COLOR,
               label="$H$")
@@ -192,17 +185,17 @@ def plot_demands(demands, limits, ax=None):
     ----------
     demands : dict of str -> dict
         ``{"Lloyd (single integrators)": maxima, "MPCC": maxima, ...}`` with the
-        maxima of :meth:`mpcc.paper.BicycleDemands.maxima` /
-        :func:`mpcc.paper.applied_demands`.
+        maxima of :meth:`mpcc.experiments.paper.BicycleDemands.maxima` /
+        :func:`mpcc.experiments.paper.applied_demands`.
     limits : dict of str -> float
-        The bound of each quantity (e.g. :data:`mpcc.paper.BICYCLE_LIMITS`);
+        The bound of each quantity (e.g. :data:`mpcc.experiments.paper.BICYCLE_LIMITS`);
         quantities without a bound are skipped.
 
     Returns
     -------
     matplotlib Axes
     """
-    ax = _new_axes(ax, figsize=(6.5, 3.5))
+    ax = new_axes(ax, figsize=(6.5, 3.5))
     keys = [k for k in limits if all(k in d for d in demands.values())]
     width = 0.8 / max(1, len(demands))
     x = np.arange(len(keys))

@@ -1,0 +1,204 @@
+"""Command line: ``python -m mpcc reproduce|bench`` (also installed as ``mpcc``); see :func:`main`.
+
+``reproduce`` runs the paper's Section 6 experiment (Algorithm 1, four
+bicycles (7)) and writes ``summary.json``, ``trajectory.npz`` and the paper's
+Figures 1-3 into ``--out``; ``bench`` runs the ``run()`` function of every
+``benchmarks/bench_*.py`` and writes ``bench.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import pathlib
+import sys
+import time
+
+
+def _int_at_least(minimum, what):
+    """An argparse type: an integer >= ``minimum``."""
+
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return value
+
+    return parse
+
+
+_positive_int = _int_at_least(1, "a positive integer")
+_nonnegative_int = _int_at_least(0, "an integer >= 0")
+
+
+def build_parser():
+    """The argparse parser of ``python -m mpcc``."""
+    parser = argparse.ArgumentParser(
+        prog="mpcc", description="Model Predictive Coverage Control (Carron & Zeilinger, IFAC 2020)"
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="{reproduce,bench}")
+    rep = sub.add_parser("reproduce", help="run the paper's Section 6 experiment and write its figures")
+    rep.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
+    rep.add_argument("--iterations", type=_nonnegative_int, default=100,
+                     help="iterations of Algorithm 1 (default 100)")
+    rep.add_argument("--backend", default=None,
+                     help="MPC backend (default: the fastest available that reaches the same result)")
+    rep.add_argument("--max-solver-iterations", type=_positive_int, default=None,
+                     help="cap the solver's iterations (fault injection)")
+    rep.add_argument("--quiet", action="store_true", help="no progress bar")
+    bench = sub.add_parser("bench", help="run benchmarks/bench_*.py and write bench.json")
+    bench.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
+    bench.add_argument("--benchmarks", type=pathlib.Path, default=None,
+                       help="directory of bench_*.py scripts (default: ./benchmarks)")
+    bench.add_argument("--quiet", action="store_true", help="less output")
+    return parser
+
+
+def _trajectory_arrays(result):
+    names = ("states", "inputs", "positions", "references", "errors", "centroids", "costs",
+             "updated", "success", "statuses", "solve_times", "solver_iterations", "fallback",
+             "artificial_references", "region")
+    return {n: getattr(result, n) for n in names}
+
+
+def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, quiet=False):
+    """Run the reproduction and write its files into ``out``; returns the summary dict."""
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from .experiments.paper import reproduce_paper
+    from .fleet.io import atomic_savez, package_versions
+    from .viz.fleet import paper_figures
+
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    result = reproduce_paper(iterations=iterations, backend=backend,
+                             max_solver_iterations=max_solver_iterations, progress=not quiet)
+    wall = time.perf_counter() - t0
+    summary = result.summary()
+    summary["wall_time_s"] = wall
+    summary["max_solver_iterations"] = max_solver_iterations
+    summary["versions"] = package_versions()
+    atomic_savez(str(out / "trajectory.npz"), {n: np.asarray(a) for n, a in
+                                                _trajectory_arrays(result).items()})
+    result.save(out / "result.npz")
+    for name, fig in zip(("fig1.png", "fig2.png", "fig3.png"), paper_figures(result)):
+        fig.savefig(out / name, dpi=120)
+        plt.close(fig)
+    tmp = out / ".summary.json.tmp"
+    tmp.write_text(json.dumps(summary, indent=2) + "\n")
+    os.replace(tmp, out / "summary.json")
+    return summary
+
+
+def machine_info():
+    """Where benchmark figures were taken (they mean nothing without it): cores, platform, versions."""
+    import platform
+
+    from .fleet.io import package_versions
+
+    return {"cpu_count": os.cpu_count(), "platform": platform.platform(),
+            "processor": platform.machine(),
+            "OMP_NUM_THREADS": os.environ.get("OMP_NUM_THREADS"), **package_versions()}
+
+
+def _run_script(script, quick):
+    """Import one ``bench_*.py`` and call its ``run()``; a failure is recorded, not raised."""
+    import inspect
+    import traceback
+
+    from .fleet.io import jsonable
+
+    t0 = time.perf_counter()
+    try:
+        spec = importlib.util.spec_from_file_location(f"_mpcc_bench_{script.stem}", script)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        run = getattr(module, "run", None)
+        if not callable(run):
+            return {"error": "no run() function"}
+        kwargs = {"quick": True} if quick and "quick" in inspect.signature(run).parameters else {}
+        figures = run(**kwargs)
+        return {"result": jsonable(figures), "wall_time_s": time.perf_counter() - t0}
+    except Exception:  # one broken script must not lose the others' figures
+        return {"error": traceback.format_exc(), "wall_time_s": time.perf_counter() - t0}
+
+
+def bench(out, benchmarks=None, quiet=False):
+    """Run every ``bench_*.py`` in ``benchmarks`` and write their figures to ``out/bench.json``.
+
+    Each script's ``run()`` is called (with ``quick=True`` when ``MPCC_FAST=1``
+    and the script accepts it); its dict lands under ``benchmarks.<script>``,
+    and every entry it reports under ``targets`` is also gathered in the
+    top-level ``targets`` table (``<script>.<target>``).  A script that raises
+    is recorded with its traceback; the others still run.
+    """
+    directory = pathlib.Path("benchmarks" if benchmarks is None else benchmarks)
+    if not directory.is_dir():
+        raise ValueError(f"no benchmark directory {str(directory)!r}: run from the repository root "
+                         "or pass --benchmarks DIR")
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    quick = os.environ.get("MPCC_FAST") == "1"
+    report = {
+        "date": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
+        "machine": machine_info(),
+        "quick": quick,
+        "targets": {},
+        "benchmarks": {},
+    }
+    scripts = sorted(directory.glob("bench_*.py")) if directory.is_dir() else []
+    for script in scripts:
+        if not quiet:
+            print(f"running {script.name} ...", file=sys.stderr)
+        entry = _run_script(script, quick)
+        report["benchmarks"][script.stem] = entry
+        for name, figure in (entry.get("result") or {}).get("targets", {}).items():
+            report["targets"][f"{script.stem}.{name}"] = figure
+        if "error" in entry and not quiet:
+            print(f"{script.name} failed:\n{entry['error']}", file=sys.stderr)
+    if not scripts:
+        report["note"] = f"no bench_*.py found in {directory}"
+    tmp = out / ".bench.json.tmp"
+    tmp.write_text(json.dumps(report, indent=2) + "\n")
+    os.replace(tmp, out / "bench.json")
+    return report
+
+
+def main(argv=None):
+    """Entry point of ``python -m mpcc`` and of the ``mpcc`` console script.
+
+    Returns the exit status: 0 on success, 2 for bad arguments (argparse's
+    convention, also used for invalid values found after parsing).
+    """
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    # the command line draws off-screen; importing mpcc (or calling reproduce) never
+    # changes the backend of an interactive process
+    import matplotlib
+
+    matplotlib.use("Agg")
+    try:
+        if args.command == "reproduce":
+            summary = reproduce(args.out, iterations=args.iterations, backend=args.backend,
+                                max_solver_iterations=args.max_solver_iterations, quiet=args.quiet)
+            if not args.quiet:
+                keys = ("iterations", "final_cost", "optimal_cost", "max_distance_to_centroid",
+                        "updates", "solver_failures", "max_constraint_violation", "wall_time_s",
+                        "backend")
+                print(json.dumps({k: summary[k] for k in keys}, indent=2))
+        elif args.command == "bench":
+            bench(args.out, benchmarks=args.benchmarks, quiet=args.quiet)
+    except (ValueError, TypeError) as exc:
+        parser.exit(2, f"mpcc {args.command}: error: {exc}\n")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

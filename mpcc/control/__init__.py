@@ -1,0 +1,35 @@
+"""Sections 3-5 of the paper: robot models, the tracking MPC (4)-(5) and its terminal ingredients.
+
+- :mod:`.models`: discrete-time models (2) with polytopic constraints (3), the bicycle (7);
+- :mod:`.ocp`: problem (4) transcribed as a stage-ordered CasADi NLP;
+- :mod:`.options`: :class:`MPCOptions`, the MPC's settings;
+- :mod:`.mpc`: :class:`TrackingMPC` (build once, solve many) and a one-robot closed loop;
+- :mod:`.terminal`: Lemma 4 and Algorithm 2.
+"""
+
+from .models import (
+                       Bicycle,
+                       DragDoubleIntegrator,
+                       Model,
+                       Unicycle,
+                       box_polytope,
+                       check_position_invariance,
+)
+from .mpc import ClosedLoop, MPCSolution, TrackingMPC, available_backends, closed_loop
+from .options import MPCOptions
+from .terminal import (
+                       NotStabilizableError,
+                       TerminalCertificate,
+                       TerminalIngredients,
+                       closed_loop_trajectories,
+                       linearise,
+                       remainder_bounds,
+                       terminal_ingredients,
+                       verify_terminal_set,
+)
+
+__all__ = ["Bicycle", "ClosedLoop", "DragDoubleIntegrator", "MPCOptions", "MPCSolution", "Model",
+           "NotStabilizableError", "TerminalCertificate", "TerminalIngredients", "TrackingMPC", "Unicycle",
+           "available_backends", "box_polytope", "check_position_invariance", "closed_loop",
+           "closed_loop_trajectories", "linearise", "remainder_bounds", "terminal_ingredients",
+           "verify_terminal_set"]

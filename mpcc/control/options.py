@@ -1,0 +1,117 @@
+"""The tracking MPC's settings as one dataclass, :class:`MPCOptions` (problem (4)-(5)).
+
+``TrackingMPC(model, options)`` and ``simulate_mpcc(..., mpc_options=options)``
+take it; keyword overrides (``TrackingMPC(model, horizon=10)``) go through
+:meth:`MPCOptions.replace`, which rejects unknown names with a suggestion.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import difflib
+from dataclasses import dataclass, field
+
+from .._validate import ArgumentTypeError, check_int, check_real
+
+__all__ = ["BACKENDS", "MPCOptions", "TARGET_COSTS", "TERMINALS"]
+
+TERMINALS = ("steady-state", "ellipsoid", "none")
+"""Terminal ingredients (4f) :class:`MPCOptions` accepts."""
+TARGET_COSTS = ("norm", "quadratic")
+"""Target costs l_t of (5) :class:`MPCOptions` accepts."""
+BACKENDS = ("ipopt", "fatrop")
+"""NLP solvers :class:`mpcc.TrackingMPC` can build (fatrop where this CasADi build has it)."""
+
+
+@dataclass(frozen=True)
+class MPCOptions:
+    """Settings of the tracking MPC (4)-(5); every field has a working default.
+
+    Examples
+    --------
+    >>> opts = MPCOptions(horizon=10)
+    >>> opts.replace(backend="fatrop").backend
+    'fatrop'
+    >>> MPCOptions().replace(horizion=5)
+    Traceback (most recent call last):
+    ...
+    TypeError: unknown MPC option 'horizion' (did you mean 'horizon'?); accepted: backend, horizon, ingredients, max_solver_iterations, norm_epsilon, Q, R, solver_options, target_cost, target_weight, terminal
+    """
+
+    horizon: int = 20
+    """Prediction horizon N >= 1 (stages of (4))."""
+    Q: object = None
+    """Stage state weight, (nx, nx) or its (nx,) diagonal, symmetric PSD.  None: 10 on the
+    position (``C'C``), 0.01 on the other states."""
+    R: object = None
+    """Stage input weight, (nu, nu) or its (nu,) diagonal, symmetric PD.  None: 0.1 I."""
+    target_weight: float = 100.0
+    """Weight w_t >= 0 of the target cost l_t.  With the norm it must exceed the sensitivity
+    of the tracking cost to r_bar for the exact penalty to put r_bar on the reference."""
+    target_cost: str = "norm"
+    """``"norm"``: ``w_t (sqrt(|r_bar - r|^2 + eps^2) - eps)``, a smoothed Euclidean norm
+    (Ferramosca's exact-penalty offset cost), which reaches the reference also for
+    nonholonomic robots; ``"quadratic"``: ``w_t |r_bar - r|^2``, which parks them short."""
+    norm_epsilon: float = None
+    """Smoothing eps > 0 of the norm target cost, in position units.  None: the model's
+    default (``Model.mpc_norm_epsilon``)."""
+    terminal: str = "steady-state"
+    """``"steady-state"``: x_N = x_bar on the steady-state manifold, law u = u_bar;
+    ``"ellipsoid"``: the Lemma-4 set (x_N - x_bar)'P(x_N - x_bar) <= alpha with cost
+    |x_N - x_bar|_P^2 and law u_bar + K (x - x_bar) from ``ingredients``; ``"none"``: no
+    terminal ingredient (teaching only, no guarantee)."""
+    ingredients: object = field(default=None, compare=False)
+    """Object with ``.P``, ``.alpha`` and ``.K`` (e.g. from :func:`mpcc.terminal_ingredients`),
+    required by ``terminal="ellipsoid"`` and only used by it."""
+    backend: str = "ipopt"
+    """NLP solver, one of :data:`BACKENDS`; a failed fatrop solve is retried by IPOPT."""
+    max_solver_iterations: int = None
+    """Iteration cap of every solver call (None: 300); small values inject faults."""
+    solver_options: dict = None
+    """Extra options merged into the backend's option dict (``{"ipopt.tol": 1e-10}``;
+    ``"fatrop.<name>"`` goes to fatrop's own options)."""
+
+    def __post_init__(self):
+        check_int(self.horizon, "horizon", 1)
+        check_real(self.target_weight, "target_weight", minimum=0.0)
+        for name, value, allowed in (("target_cost", self.target_cost, TARGET_COSTS),
+                                     ("terminal", self.terminal, TERMINALS),
+                                     ("backend", self.backend, BACKENDS)):
+            if value not in allowed:
+                raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
+        if self.norm_epsilon is not None:
+            check_real(self.norm_epsilon, "norm_epsilon", minimum=0.0, strict=True)
+        if self.max_solver_iterations is not None:
+            check_int(self.max_solver_iterations, "max_solver_iterations", 1)
+        if self.solver_options is not None and not isinstance(self.solver_options, dict):
+            raise ArgumentTypeError(f"solver_options must be a dict, got {type(self.solver_options).__name__}")
+        if self.ingredients is not None and self.terminal != "ellipsoid":
+            raise ValueError(f"ingredients are only used with terminal='ellipsoid', not {self.terminal!r}")
+        if self.terminal == "ellipsoid" and (
+                self.ingredients is None
+                or not all(hasattr(self.ingredients, a) for a in ("P", "alpha", "K"))):
+            raise ValueError("terminal='ellipsoid' needs ingredients with .P, .alpha and .K")
+
+    @classmethod
+    def names(cls):
+        """The option names, sorted (case-insensitively)."""
+        return sorted((f.name for f in dataclasses.fields(cls)), key=str.lower)
+
+    @classmethod
+    def check_names(cls, names, where=""):
+        """Raise ``TypeError`` for names that are not options, suggesting the closest one."""
+        valid = cls.names()
+        for name in names:
+            if name not in valid:
+                close = difflib.get_close_matches(name, valid, n=1)
+                hint = f" (did you mean {close[0]!r}?)" if close else ""
+                raise TypeError(f"unknown MPC option {name!r}{where}{hint}; accepted: {', '.join(valid)}")
+
+    def replace(self, **changes):
+        """A copy with some fields changed (unknown names raise ``TypeError``)."""
+        self.check_names(changes)
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self):
+        """The fields as a dict (for metadata; ingredients as their repr)."""
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}

@@ -1,0 +1,15 @@
+"""Algorithm 1 of the paper for a fleet: the gate, the robots, the orchestrator, the result, its files.
+
+- :mod:`.gate`: lines 8-10, :func:`reference_gate`;
+- :mod:`.agents`: lines 3-7, each robot's local solve;
+- :mod:`.simulate`: :func:`simulate_mpcc`, the orchestrator;
+- :mod:`.recorder`: the arrays of a run while it runs;
+- :mod:`.result`: :class:`FleetResult`;
+- :mod:`.io`: atomic files, metadata, checkpoints.
+"""
+
+from .gate import GATE_TOL, reference_gate
+from .result import FleetResult
+from .simulate import simulate_mpcc
+
+__all__ = ["FleetResult", "GATE_TOL", "reference_gate", "simulate_mpcc"]

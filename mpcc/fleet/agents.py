@@ -1,0 +1,141 @@
+"""Lines 3-7 of Algorithm 1: the robots, each with its model, its MPC and its memory.
+
+:func:`build_controllers` builds one :class:`mpcc.TrackingMPC` per distinct
+(model, options, worker) triple, so robots that share a model share a controller
+(build once, solve many); :class:`Agent` runs lines 4-6 for one robot on local
+information only; :class:`LocalFleet` steps every agent, serially or in threads.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from .io import jsonable
+
+__all__ = ["Agent", "LocalFleet", "build_controllers"]
+
+
+class Agent:
+    """One robot of Algorithm 1: its model, its MPC and its local memory.
+
+    Lines 4-6 run here and only here, on local information: the robot's own
+    state, its own reference and its own previous plan (the warm start).
+
+    Parameters
+    ----------
+    index : int
+        The robot's index in the fleet (0-based, as everywhere in mpcc).
+    model : Model
+        The robot's model with the region added.
+    controller : TrackingMPC
+    x0 : (nx,) array_like
+    """
+
+    def __init__(self, index, model, controller, x0):
+        self.index = index
+        self.model = model
+        self.controller = controller
+        self.x = np.array(x0, dtype=float)
+        self.previous = None  # last MPCSolution: warm start, and fallback on failure
+
+    def act(self, reference):
+        """Measure, solve (4), apply u_0.
+
+        Parameters
+        ----------
+        reference : (2,) ndarray
+
+        Returns
+        -------
+        solution : MPCSolution
+        x_next : (nx,) ndarray
+            ``model.step(x, solution.u0)``, the applied successor.
+        """
+        x = self.x  # line 4: measure the state
+        sol = self.controller.solve(x, reference, warm_start=self.previous)  # line 5
+        u0 = np.asarray(sol.u0, dtype=float).reshape(-1)
+        if not np.all(np.isfinite(u0)):
+            raise RuntimeError(f"robot {self.index}: the MPC returned a non-finite input {u0} "
+                               f"(status {sol.status!r}); this is a bug in the controller")
+        x_next = np.asarray(self.model.step(x, u0), dtype=float)  # line 6: apply u_0
+        self.previous = sol
+        self.x = x_next
+        return sol, x_next
+
+
+def build_controllers(models, robot_models, options, groups):
+    """One TrackingMPC per (model object, per-robot options, worker group).
+
+    Parameters
+    ----------
+    models : list of M Model
+        The models as given (robots given the same object share a controller).
+    robot_models : list of M Model
+        The same models with the region added.
+    options : list of M MPCOptions
+        Each robot's options.
+    groups : list of list of int
+        Robots per worker thread: one CasADi solver must not be called from two
+        threads at once, so each group gets its own controllers.
+
+    Returns
+    -------
+    list of M TrackingMPC
+    """
+    from ..control.mpc import TrackingMPC
+
+    group_of = {i: gi for gi, g in enumerate(groups) for i in g}
+    built, out = {}, []
+    for i, m in enumerate(models):
+        key = (id(m), json.dumps(jsonable(options[i].to_dict()), sort_keys=True), group_of[i])
+        if key not in built:
+            built[key] = TrackingMPC(robot_models[i], options[i])
+        out.append(built[key])
+    return out
+
+
+class LocalFleet:
+    """Every robot's lines 4-6, in this process: serially, or in ``len(groups)`` threads.
+
+    Parameters
+    ----------
+    agents : list of M Agent
+    groups : list of list of int
+        Robots per thread; a single group runs serially without a pool.
+    """
+
+    def __init__(self, agents, groups):
+        self.agents = agents
+        self.groups = groups
+        self._pool = None
+        if len(groups) > 1:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._pool = ThreadPoolExecutor(max_workers=len(groups))
+
+    def act(self, references):
+        """Step every agent towards its reference.
+
+        Parameters
+        ----------
+        references : (M, 2) ndarray
+
+        Returns
+        -------
+        list of M (MPCSolution, x_next)
+        """
+        if self._pool is None:
+            return [ag.act(references[i]) for i, ag in enumerate(self.agents)]
+
+        def run(group):
+            return [self.agents[i].act(references[i]) for i in group]
+
+        return [o for part in self._pool.map(run, self.groups) for o in part]
+
+    def close(self):
+        """Shut the thread pool down."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None

@@ -1,0 +1,137 @@
+"""The arrays of a fleet run, owned in one place while Algorithm 1 runs.
+
+:class:`Recorder` allocates every array of a :class:`mpcc.FleetResult` for K
+iterations, records the solves (lines 3-7) and the iterate and gate (lines 8-10)
+of each iteration, and gives a truncated :class:`FleetResult` view at any time
+(for callbacks, checkpoints, and the partial result of an interrupted run).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from .result import FleetResult
+
+__all__ = ["Recorder"]
+
+_STATUS_LEN = 160
+
+
+class Recorder:
+    """Arrays of a run of K iterations of M robots.
+
+    Parameters
+    ----------
+    iterations : int
+        K.
+    robot_models : list of M Model
+        The robots' models with the region added (for positions and violations).
+    horizon : int
+        N (predictions are ``(N+1, nx)`` per robot and iteration).
+    record_predictions : bool
+        Keep each robot's predicted horizon per iteration.
+    region : ConvexPolygon
+    metadata : dict
+        The run's metadata (copied into every view).
+    """
+
+    def __init__(self, iterations, robot_models, horizon, record_predictions, region, metadata):
+        K, M = iterations, len(robot_models)
+        nx, nu = robot_models[0].nx, robot_models[0].nu
+        self.K, self.M, self.N = K, M, horizon
+        self.models = robot_models
+        self.record_predictions = record_predictions
+        self.metadata = metadata
+        n_pred = horizon + 1 if record_predictions else 0
+        self.arrays = {
+            "states": np.zeros((K + 1, M, nx)),
+            "inputs": np.zeros((K, M, nu)),
+            "positions": np.zeros((K + 1, M, 2)),
+            "references": np.zeros((K + 1, M, 2)),
+            "errors": np.zeros((K + 1, M)),
+            "centroids": np.zeros((K + 1, M, 2)),
+            "costs": np.zeros(K + 1),
+            "updated": np.zeros(K, dtype=bool),
+            "solve_times": np.zeros((K, M)),
+            "success": np.zeros((K, M), dtype=bool),
+            "statuses": np.full((K, M), "", dtype=f"<U{_STATUS_LEN}"),
+            "solver_iterations": np.zeros((K, M), dtype=np.int64),
+            "fallback": np.zeros((K, M), dtype=bool),
+            "predictions": np.zeros((K, M, n_pred, nx)),
+            "planned_inputs": np.zeros((K, M, max(n_pred - 1, 0), nu)),
+            "artificial_references": np.zeros((K, M, 2)),
+            "state_violation": np.zeros((K + 1, M)),
+            "input_violation": np.zeros((K, M)),
+            "region": np.asarray(region.vertices, dtype=float),
+        }
+        self.done = 0                 # iterations recorded
+        self.wall_before = 0.0        # wall time of the run this one resumes
+        self._t0 = time.perf_counter()
+
+    def positions_of(self, states):
+        """(M, 2) positions ``C_i x_i`` of (M, nx) states."""
+        return np.stack([m.C @ x for m, x in zip(self.models, states)])
+
+    def start(self, x0, centroids, cost):
+        """Line 1: the initial iterate, ``r_i = c_i(p(0))``, ``e_i = ||p_i(0) - c_i(p(0))||``."""
+        a = self.arrays
+        p0 = self.positions_of(x0)
+        a["states"][0] = x0
+        a["positions"][0] = p0
+        a["centroids"][0] = centroids
+        a["costs"][0] = cost
+        a["references"][0] = centroids
+        a["errors"][0] = np.linalg.norm(p0 - centroids, axis=1)
+        a["state_violation"][0] = [m.state_violation(x) for m, x in zip(self.models, x0)]
+
+    def resume(self, previous):
+        """Copy the first iterations of a checkpointed run; returns the iteration to go on from."""
+        start = min(previous.iterations, self.K)
+        for name, arr in previous.truncated(start)._arrays().items():
+            if name != "region":
+                self.arrays[name][: arr.shape[0]] = arr
+        self.done = start
+        self.wall_before = float(previous.metadata.get("wall_time_s") or 0.0)
+        return start
+
+    def record_solves(self, k, outcomes):
+        """Lines 3-7 of iteration k: every robot's solution and applied successor."""
+        a = self.arrays
+        for i, (sol, x_next) in enumerate(outcomes):
+            u0 = np.asarray(sol.u0, float).reshape(-1)
+            a["inputs"][k, i] = u0
+            a["states"][k + 1, i] = x_next
+            a["success"][k, i] = bool(sol.success)
+            a["statuses"][k, i] = str(sol.status)[:_STATUS_LEN]
+            a["solve_times"][k, i] = float(sol.solve_time)
+            a["solver_iterations"][k, i] = int(sol.iterations or 0)
+            a["fallback"][k, i] = bool(sol.fallback)
+            if self.record_predictions:
+                a["predictions"][k, i] = np.asarray(sol.x_pred, float)
+                a["planned_inputs"][k, i] = np.asarray(sol.u_pred, float)
+            a["artificial_references"][k, i] = np.asarray(sol.r_bar, float).reshape(2)
+            a["state_violation"][k + 1, i] = self.models[i].state_violation(x_next)
+            a["input_violation"][k, i] = self.models[i].input_violation(u0)
+
+    def record_iterate(self, k, positions, centroids, cost, updated, references, errors):
+        """Lines 8-10 of iteration k: the new iterate, its partition and the gate's outcome."""
+        a = self.arrays
+        a["positions"][k + 1] = positions
+        a["centroids"][k + 1] = centroids
+        a["costs"][k + 1] = cost
+        a["updated"][k] = updated
+        a["references"][k + 1] = references
+        a["errors"][k + 1] = errors
+        self.done = k + 1
+
+    def result(self, **metadata):
+        """The run so far as a :class:`FleetResult` (views of the arrays, not copies)."""
+        k = self.done
+        K = self.K
+        view = {n: (arr if n == "region" else arr[: k + (1 if arr.shape[0] == K + 1 else 0)])
+                for n, arr in self.arrays.items()}
+        wall = self.wall_before + time.perf_counter() - self._t0
+        return FleetResult(**view, metadata={**self.metadata, "wall_time_s": wall, "complete": k == K,
+                                             **metadata})

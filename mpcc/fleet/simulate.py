@@ -1,0 +1,317 @@
+"""Algorithm 1 of the paper (model predictive coverage control) for a fleet.
+
+Every robot i runs the tracking MPC (4) locally on its own state and its own
+reference r_i (lines 3-7 of Algorithm 1, :mod:`.agents`); only the reference
+gate of lines 8-10 (:mod:`.gate`) is central.  :func:`simulate_mpcc` is the
+orchestrator: it validates the set-up (:func:`prepare`), builds the controllers
+once, and loops, recording into a :class:`.recorder.Recorder`; checkpoints are
+:mod:`.io`'s.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validate import ArgumentTypeError, check_int, check_tol
+from .agents import Agent, LocalFleet, build_controllers
+from .gate import GATE_TOL, reference_gate
+from .io import (
+    fingerprint,
+    jsonable,
+    load_checkpoint,
+    package_versions,
+    save_checkpoint,
+)
+from .recorder import Recorder
+
+__all__ = ["FleetSetup", "prepare", "simulate_mpcc"]
+
+
+@dataclass
+class FleetSetup:
+    """A validated fleet set-up: what :func:`simulate_mpcc` runs."""
+
+    region: object
+    """The region Q (ConvexPolygon)."""
+    density: object
+    """Φ, or None for Φ = 1."""
+    x0: np.ndarray
+    """(M, nx) initial states."""
+    models: list
+    """M models as given (robots sharing an object share a controller)."""
+    robot_models: list
+    """M models with the region added to their state constraints (Assumption 1)."""
+    options: list
+    """M :class:`mpcc.MPCOptions`, one per robot."""
+    iterations: int
+    """K."""
+    gate_tol: float
+    """Tolerance of the reference gate."""
+
+
+def _robot_options(mpc_options, legacy, robot_options, horizon, backend, M):
+    """One MPCOptions per robot from the fleet's options and the per-robot overrides."""
+    from ..control.options import MPCOptions
+
+    if mpc_options is None:
+        mpc_options = MPCOptions()
+    elif isinstance(mpc_options, dict):
+        mpc_options = MPCOptions().replace(**mpc_options)
+    elif not isinstance(mpc_options, MPCOptions):
+        raise ArgumentTypeError(f"mpc_options must be an MPCOptions (or a dict of its fields), "
+                                f"got {type(mpc_options).__name__}")
+    MPCOptions.check_names(legacy)
+    common = {**legacy}
+    if horizon is not None:
+        common["horizon"] = check_int(horizon, "horizon", 1)
+    if backend is not None:
+        common["backend"] = backend
+    base = mpc_options.replace(**common)
+    if robot_options is None:
+        return [base] * M
+    robot_options = list(robot_options)
+    if len(robot_options) != M:
+        raise ValueError(f"robot_options must have one entry per robot ({M}), got {len(robot_options)}")
+    out = []
+    for i, ro in enumerate(robot_options):
+        if ro is None:
+            out.append(base)
+            continue
+        if isinstance(ro, MPCOptions):
+            ro = {k: v for k, v in ro.to_dict().items() if v != getattr(MPCOptions(), k)}
+        if not isinstance(ro, dict):
+            raise ValueError(f"robot_options[{i}] must be a dict, an MPCOptions or None, got {type(ro).__name__}")
+        MPCOptions.check_names(ro, f" in robot_options[{i}]")
+        for key in ("horizon", "backend"):
+            if key in ro and ro[key] != getattr(base, key):
+                raise ValueError(f"robot_options[{i}]: {key!r} must be common to the fleet")
+        out.append(base.replace(**ro))
+    return out
+
+
+def prepare(model, x0, region, density=None, iterations=100, horizon=None, backend=None, *,
+            mpc_options=None, robot_options=None, gate_tol=None, **options):
+    """Validate a fleet set-up (the arguments of :func:`simulate_mpcc`).
+
+    Returns
+    -------
+    FleetSetup
+
+    Raises
+    ------
+    ValueError
+        Bad shapes or values, naming the robot.
+    TypeError
+        Unknown options, wrong types.
+    """
+    from ..control.models import Model
+    from ..coverage.geometry import ConvexPolygon
+
+    poly = region if isinstance(region, ConvexPolygon) else ConvexPolygon(np.asarray(region, float))
+    x0 = np.asarray(x0, dtype=float)
+    if x0.ndim != 2 or x0.shape[0] < 1:
+        raise ValueError(f"x0 must be an (M, nx) array with M >= 1, got shape {x0.shape}")
+    M = x0.shape[0]
+    models = list(model) if isinstance(model, (list, tuple)) else [model] * M
+    if len(models) != M:
+        raise ValueError(f"got {len(models)} models for {M} robots (rows of x0)")
+    for i, m in enumerate(models):
+        if not isinstance(m, Model):
+            raise ArgumentTypeError(f"model of robot {i} is not an mpcc Model: {m!r}")
+        if m.n_pos != 2:
+            raise ValueError(f"model of robot {i} has a {m.n_pos}-dimensional position (C has {m.n_pos} "
+                             "rows); a fleet in a planar region needs 2")
+    nx, nu = models[0].nx, models[0].nu
+    for i, m in enumerate(models):
+        if (m.nx, m.nu) != (nx, nu):
+            raise ValueError(f"robot {i}: model has (nx, nu) = ({m.nx}, {m.nu}), robot 0 has ({nx}, {nu}); "
+                             "a fleet's robots must share state and input sizes")
+    if x0.shape[1] != nx:
+        raise ValueError(f"x0 has {x0.shape[1]} columns, the models have nx = {nx}")
+    iterations = check_int(iterations, "iterations", 0)
+    opts = _robot_options(mpc_options, options, robot_options, horizon, backend, M)
+    if len({o.horizon for o in opts}) != 1 or len({o.backend for o in opts}) != 1:
+        raise ValueError("horizon and backend must be common to the fleet")
+
+    # Assumption 1: the region is part of every robot's state constraints.
+    constrained = {}
+    for m in models:
+        if id(m) not in constrained:
+            constrained[id(m)] = m.with_region(poly)
+    robot_models = [constrained[id(m)] for m in models]
+    for i, m in enumerate(robot_models):
+        try:
+            m.validate_state(x0[i], name=f"x0[{i}]")
+        except ValueError as exc:
+            raise ValueError(f"robot {i}: initial state outside its constraints: {exc}") from exc
+    diameter = float(poly.diameter)
+    gate_tol = GATE_TOL * max(1.0, diameter) if gate_tol is None else check_tol(gate_tol, "gate_tol")
+    return FleetSetup(region=poly, density=density, x0=x0, models=models, robot_models=robot_models,
+                      options=opts, iterations=iterations, gate_tol=gate_tol)
+
+
+def _threads(parallel, M):
+    if parallel is None:
+        return 1
+    return min(check_int(parallel, "parallel", 1), M)
+
+
+def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None, backend=None, *,
+                  mpc_options=None, robot_options=None, gate_tol=None, callback=None,
+                  record_predictions=True, optimal_cost=None, parallel=None, progress=True,
+                  checkpoint=None, checkpoint_every=10, seed=None, **options):
+    """Run Algorithm 1 (model predictive coverage control) for a fleet.
+
+    Parameters
+    ----------
+    model : Model or sequence of M Model
+        One model for every robot, or one per robot (a heterogeneous fleet;
+        all must share nx and nu).  The region's half-spaces are added to
+        each model's state constraints (``model.with_region(region)``,
+        Assumption 1: Q subset of C X).  Robots given the *same* model object
+        share one :class:`mpcc.TrackingMPC` (built once, solved many times).
+    x0 : (M, nx) array_like
+        Initial states; each must satisfy its model's constraints (position
+        inside the region).
+    region : ConvexPolygon or (n, 2) array_like
+        The region Q to cover.
+    density : callable, optional
+        Density Φ(q) on (K, 2) points; None is the uniform Φ = 1.
+    iterations : int
+        Number K >= 0 of iterations of Algorithm 1.
+    horizon : int, optional
+        MPC horizon N (overrides ``mpc_options.horizon``).
+    backend : str, optional
+        MPC backend (overrides ``mpc_options.backend``).
+    mpc_options : MPCOptions or dict, optional
+        The tracking MPC's settings for every robot (default ``MPCOptions()``).
+    robot_options : sequence of M (dict, MPCOptions or None), optional
+        Per-robot overrides of ``mpc_options`` (e.g. starve one robot's solver);
+        horizon and backend must be common to the fleet.
+    gate_tol : float, optional
+        Tolerance of :func:`mpcc.reference_gate`; default ``GATE_TOL`` times
+        max(1, region diameter).
+    callback : callable(k, result_so_far), optional
+        Called after every iteration with a truncated FleetResult view (e.g. for
+        live plots); must not mutate it.
+    record_predictions : bool
+        Store each robot's predicted horizon per iteration.
+    optimal_cost : float, optional
+        Known optimum of H, stored for :meth:`FleetResult.summary`.
+    parallel : int, optional
+        Threads for the robots' local solves (lines 3-7); robots are split into
+        that many contiguous groups, each with its own controllers (one CasADi
+        solver must not be called from two threads at once).  Results are bit
+        for bit those of the serial run; the speed-up is small (solves hold the
+        GIL part of the time).
+    progress : bool
+        Show a tqdm progress bar.
+    checkpoint : str or os.PathLike, optional
+        Checkpoint file.  If it exists and was written by the same set-up the
+        run resumes from it and ends bit for bit where an uninterrupted run
+        ends (solve times excepted, they are measured); it is (re)written
+        every ``checkpoint_every`` iterations and at the end.
+    checkpoint_every : int
+        Iterations between checkpoints (>= 1).
+    seed : int, optional
+        Recorded in the metadata only (Algorithm 1 draws nothing at random; the
+        argument lets callers that sampled x0 keep their seed with the result).
+    **options
+        Fields of :class:`mpcc.MPCOptions` (``Q``, ``R``, ``target_weight``,
+        ``norm_epsilon``, ``solver_options``, ...), the older spelling of
+        ``mpc_options``; unknown names raise ``TypeError``.
+
+    Returns
+    -------
+    FleetResult
+
+    Raises
+    ------
+    ValueError
+        Bad shapes, an x0 outside its constraints (naming the robot), a
+        checkpoint from another set-up.
+    TypeError
+        Unknown options.
+    """
+    setup = prepare(model, x0, region, density, iterations, horizon, backend, mpc_options=mpc_options,
+                    robot_options=robot_options, gate_tol=gate_tol, **options)
+    checkpoint_every = check_int(checkpoint_every, "checkpoint_every", 1)
+    if callback is not None and not callable(callback):
+        raise ArgumentTypeError("callback must be callable(k, result)")
+    M, K = len(setup.x0), setup.iterations
+    groups = [g.tolist() for g in np.array_split(np.arange(M), _threads(parallel, M))]
+    controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups)
+    opts0 = setup.options[0]
+    md = {
+        "algorithm": "Algorithm 1 (Carron & Zeilinger 2020)",
+        "backend": opts0.backend,
+        "horizon": opts0.horizon,
+        "options": jsonable(opts0.to_dict()),
+        "robot_options": jsonable([o.to_dict() if o is not opts0 else None for o in setup.options]),
+        "models": [m.name for m in setup.models],
+        "density": None if density is None else repr(density),
+        "gate_tol": setup.gate_tol,
+        "seed": seed,
+        "optimal_cost": optimal_cost,
+        "versions": package_versions(),
+    }
+    record_predictions = bool(record_predictions)
+    md["fingerprint"] = fingerprint(setup.x0, setup.region.vertices, setup.robot_models, md, record_predictions)
+    rec = Recorder(K, setup.robot_models, opts0.horizon, record_predictions, setup.region, md)
+    agents = [Agent(i, setup.robot_models[i], controllers[i], setup.x0[i]) for i in range(M)]
+
+    def coverage(p):
+        # centroids and H from one exact diagram; the cell polygons are not built
+        from ..coverage.cost import _centroids_and_cost
+
+        c, h = _centroids_and_cost(p, setup.region, density)
+        return np.asarray(c, float), float(h)
+
+    start = 0
+    if checkpoint is not None and os.path.exists(checkpoint):
+        previous, warm = load_checkpoint(checkpoint, md["fingerprint"])
+        start = rec.resume(previous)
+        for i, ag in enumerate(agents):
+            ag.x = rec.arrays["states"][start, i].copy()
+            ag.previous = warm[i]
+        md["resumed_from"] = start
+    else:
+        c0, h0 = coverage(rec.positions_of(setup.x0))   # line 1
+        rec.start(setup.x0, c0, h0)
+
+    fleet = LocalFleet(agents, groups)
+    bar = _progress_bar(progress, K, start)
+    try:
+        r = rec.arrays["references"][start].copy()
+        e = rec.arrays["errors"][start].copy()
+        for k in range(start, K):
+            rec.record_solves(k, fleet.act(r))                      # lines 3-7, local
+            p = rec.positions_of(rec.arrays["states"][k + 1])
+            c, h = coverage(p)
+            updated = reference_gate(np.linalg.norm(p - r, axis=1), e, tol=setup.gate_tol)   # line 8
+            if updated:                                             # line 9
+                r = c.copy()
+                e = np.linalg.norm(p - r, axis=1)
+            rec.record_iterate(k, p, c, h, updated, r, e)
+            if bar is not None:
+                bar.update(1)
+            if checkpoint is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == K):
+                save_checkpoint(checkpoint, rec.result(), agents)
+            if callback is not None:
+                callback(k, rec.result())
+    finally:
+        if bar is not None:
+            bar.close()
+        fleet.close()
+    return rec.result()
+
+
+def _progress_bar(progress, total, initial):
+    if not progress:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, initial=initial, desc="MPCC", unit="it", leave=False)
