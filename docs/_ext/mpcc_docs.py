@@ -233,6 +233,29 @@ def _write(path, text):
         path.write_text(text)
 
 
+# ---------------------------------------------------------------- execution cache
+def execution_cache(base, package):
+    """The jupyter-cache folder for the current source of ``package``; stale siblings are removed.
+
+    jupyter-cache keys a notebook by its code cells only, so a change in the package alone would
+    serve outputs computed with the old code.  One folder per hash of the package's ``*.py``
+    files makes any change re-execute every notebook (what CI does on its fresh clone anyway).
+    """
+    import hashlib
+    import shutil
+
+    digest = hashlib.sha256()
+    for path in sorted(pathlib.Path(package).rglob("*.py")):
+        digest.update(str(path.relative_to(package)).encode() + b"\0" + path.read_bytes() + b"\0")
+    base = pathlib.Path(base)
+    here = base / digest.hexdigest()[:16]
+    if base.is_dir():
+        for old in base.iterdir():
+            if old.is_dir() and old != here:
+                shutil.rmtree(old, ignore_errors=True)
+    return here
+
+
 # ---------------------------------------------------------------- result records
 def _record_fields(obj):
     """Field names of a dataclass or NamedTuple class, else None."""
@@ -290,11 +313,27 @@ def _attribute_docs(obj):
     return names
 
 
+def properties():
+    """``mpcc.<Class>.<name>`` of every property of a public class.
+
+    A property takes no parameters, so PR01/PR02 cannot apply to it; and numpydoc's validator
+    fails outright (StopIteration while reading the source) on ``property(lambda self: ...)``.
+    """
+    import mpcc
+
+    out = []
+    for name in public_names():
+        obj = getattr(mpcc, name)
+        if isinstance(obj, type):
+            out += [f"mpcc.{name}.{attr}" for attr, value in vars(obj).items() if isinstance(value, property)]
+    return out
+
+
 def _exclude_records(app, config):
     # runs before numpydoc compiles its exclusion pattern (priority 400 < 500)
     config._mpcc_records = records()
     config.numpydoc_validation_exclude = set(config.numpydoc_validation_exclude) | {
-        "^" + re.escape(name) + "$" for name in config._mpcc_records}
+        "^" + re.escape(name) + "$" for name in list(config._mpcc_records) + properties()}
 
 
 def _check_record(app, what, name, obj, options, lines):

@@ -305,6 +305,17 @@ class Model:
 
         Evaluated through the traced CasADi function, so it is the very same
         arithmetic the MPC predicts with.
+
+        Parameters
+        ----------
+        x : (nx,) array_like
+            State.
+        u : (nu,) array_like
+            Input.
+
+        Returns
+        -------
+        (nx,) ndarray
         """
         x = self._vec(x, self.nx, "x")
         u = self._vec(u, self.nu, "u")
@@ -313,7 +324,19 @@ class Model:
         return self._evaluator(x, u)[0]
 
     def simulate(self, x0, inputs):
-        """Roll the dynamics out, ``inputs (K, nu) -> states (K+1, nx)``."""
+        """Roll the dynamics out, ``inputs (K, nu) -> states (K+1, nx)``.
+
+        Parameters
+        ----------
+        x0 : (nx,) array_like
+            Initial state.
+        inputs : (K, nu) array_like
+            Inputs applied in turn.
+
+        Returns
+        -------
+        (K+1, nx) ndarray
+        """
         inputs = np.asarray(inputs, dtype=float)
         if inputs.ndim != 2 or inputs.shape[1] != self.nu:
             raise ValueError(f"inputs must have shape (K, {self.nu}), got {inputs.shape}")
@@ -377,12 +400,24 @@ class Model:
         return np.max(np.maximum(z @ A.T - b, 0.0), axis=-1)
 
     def state_violation(self, x):
-        """Largest violation ``max(A_x x - b_x, 0)``; ``(..., nx) -> (...)`` (a float for one state)."""
+        """Largest violation ``max(A_x x - b_x, 0)``; ``(..., nx) -> (...)`` (a float for one state).
+
+        Parameters
+        ----------
+        x : (..., nx) array_like
+            States.
+        """
         v = self._residual(self.A_x, self.b_x, x, self.nx, "x")
         return float(v) if np.ndim(v) == 0 else v
 
     def input_violation(self, u):
-        """Largest violation ``max(A_u u - b_u, 0)``; ``(..., nu) -> (...)`` (a float for one input)."""
+        """Largest violation ``max(A_u u - b_u, 0)``; ``(..., nu) -> (...)`` (a float for one input).
+
+        Parameters
+        ----------
+        u : (..., nu) array_like
+            Inputs.
+        """
         v = self._residual(self.A_u, self.b_u, u, self.nu, "u")
         return float(v) if np.ndim(v) == 0 else v
 
@@ -401,7 +436,16 @@ class Model:
                                 name, "state", tol)
 
     def validate_input(self, u, name="u", tol=1e-9):
-        """Input counterpart of :meth:`validate_state`."""
+        """Input counterpart of :meth:`validate_state`.
+
+        Parameters
+        ----------
+        u : (nu,) array_like
+        name : str
+            Used in the message.
+        tol : float
+            Allowed violation of ``A_u u <= b_u``.
+        """
         return self._check_rows(self.A_u, self.b_u, self.input_labels, self._vec(u, self.nu, name),
                                 name, "input", tol)
 
@@ -489,8 +533,8 @@ class Bicycle(Model):
         Returns
         -------
         dict of str -> float
-            |v| <= v_max, |gamma| <= gamma_max, |delta| <= delta_max (the turn rate has
-            no bound of its own).
+            ``|v| <= v_max``, ``|gamma| <= gamma_max``, ``|delta| <= delta_max`` (the turn
+            rate has no bound of its own).
         """
         return {"speed": self.v_max, "steering": self.gamma_max, "steering_rate": self.delta_max}
 

@@ -71,6 +71,8 @@ class MPCSolution:
         Steady-state decision variables (``(r_bar, s)``), used for warm starts.
     x0, reference : ndarray
         The data this solution was computed for.
+    lam_g, lam_x : ndarray
+        The solver's constraint and bound multipliers (for warm starts; None for a fallback).
     """
 
     u0: np.ndarray
@@ -526,7 +528,13 @@ class ClosedLoop:
         return np.linalg.norm(self.states[:, :self.reference.size] - self.reference, axis=1)
 
     def steps_to_reach(self, tol=1e-3):
-        """First k with distance < tol from then on, or None."""
+        """First k with distance < tol from then on, or None.
+
+        Parameters
+        ----------
+        tol : float
+            Distance to the reference, in the position's units.
+        """
         far = np.flatnonzero(self.distances >= tol)
         k = 0 if far.size == 0 else int(far[-1]) + 1
         return k if k < len(self.distances) else None
@@ -542,7 +550,13 @@ class ClosedLoop:
         return np.array([s.success for s in self.solutions])
 
     def margins(self, model):
-        """Smallest constraint slack per step: ``(state (K+1,), input (K,))``, min_j b_j - a_j'z."""
+        """Smallest constraint slack per step: ``(state (K+1,), input (K,))``, min_j b_j - a_j'z.
+
+        Parameters
+        ----------
+        model : Model
+            The model whose constraints the slack is measured against.
+        """
         xs = np.min(model.b_x - self.states @ model.A_x.T, axis=1) if model.A_x.shape[0] else \
             np.full(len(self.states), np.inf)
         us = np.min(model.b_u - self.inputs @ model.A_u.T, axis=1) if model.A_u.shape[0] else \

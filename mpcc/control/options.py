@@ -58,13 +58,13 @@ class MPCOptions:
     terminal: str = "steady-state"
     """``"steady-state"``: x_N = x_bar on the steady-state manifold, law u = u_bar;
     ``"ellipsoid"``: the Lemma-4 set (x_N - x_bar)'P(x_N - x_bar) <= alpha with cost
-    |x_N - x_bar|_P^2 and law u_bar + K (x - x_bar) from ``ingredients``; ``"none"``: no
+    ``|x_N - x_bar|_P^2`` and law u_bar + K (x - x_bar) from ``ingredients``; ``"none"``: no
     terminal ingredient (teaching only, no guarantee)."""
     ingredients: object = field(default=None, compare=False)
     """Object with ``.P``, ``.alpha`` and ``.K`` (e.g. from :func:`mpcc.terminal_ingredients`),
     required by ``terminal="ellipsoid"`` and only used by it."""
     backend: str = "ipopt"
-    """NLP solver, one of :data:`BACKENDS`; a failed fatrop solve is retried by IPOPT."""
+    """NLP solver, one of ``BACKENDS`` (``"ipopt"``, ``"fatrop"``); a failed fatrop solve is retried by IPOPT."""
     max_solver_iterations: int = None
     """Iteration cap of every solver call (None: 300); small values inject faults."""
     solver_options: dict = None
@@ -99,7 +99,15 @@ class MPCOptions:
 
     @classmethod
     def check_names(cls, names, where=""):
-        """Raise ``TypeError`` for names that are not options, suggesting the closest one."""
+        """Raise ``TypeError`` for names that are not options, suggesting the closest one.
+
+        Parameters
+        ----------
+        names : iterable of str
+            Candidate option names.
+        where : str
+            Appended to the message (e.g. ``" in simulate_mpcc"``).
+        """
         valid = cls.names()
         for name in names:
             if name not in valid:
@@ -108,7 +116,13 @@ class MPCOptions:
                 raise TypeError(f"unknown MPC option {name!r}{where}{hint}; accepted: {', '.join(valid)}")
 
     def replace(self, **changes):
-        """A copy with some fields changed (unknown names raise ``TypeError``)."""
+        """A copy with some fields changed (unknown names raise ``TypeError``).
+
+        Parameters
+        ----------
+        **changes
+            Field names and their new values.
+        """
         self.check_names(changes)
         return dataclasses.replace(self, **changes)
 

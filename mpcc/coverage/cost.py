@@ -163,7 +163,16 @@ def cell_moments(positions, region, density=None):
 
 
 def cell_masses(positions, region, density=None):
-    """(M,) ndarray: ``∫_{V_i(p)} Φ`` for each robot (the area when Φ = 1)."""
+    """(M,) ndarray: ``∫_{V_i(p)} Φ`` for each robot (the area when Φ = 1).
+
+    Parameters
+    ----------
+    positions : (M, 2) array_like
+        Robot positions in ``region``.
+    region : ConvexPolygon
+    density : None, UniformDensity or callable, optional
+        Φ, as for :func:`centroids`.
+    """
     return cell_moments(positions, region, density).mass
 
 
@@ -178,7 +187,7 @@ def centroids(positions, region, density=None):
     density : None, UniformDensity or callable, optional
         Φ; None is Φ = 1, integrated exactly; a callable maps (K, 2) points to
         (K,) non-negative values and is integrated by triangle quadrature
-        (see :mod:`mpcc.coverage.density` for its accuracy).
+        (see the module ``mpcc.coverage.density`` for its accuracy).
 
     Returns
     -------

@@ -28,7 +28,7 @@ class PaperSetup:
     density: object
     """Phi = 1 (None: the uniform density)."""
     model: object
-    """Bicycle(Ts=0.1, L=0.005): |gamma| <= pi/2.1, |theta| <= pi, |v| <= 1, |delta| <= 1."""
+    """Bicycle(Ts=0.1, L=0.005): ``|gamma| <= pi/2.1, |theta| <= pi, |v| <= 1, |delta| <= 1``."""
     x0: np.ndarray
     """(4, 4) initial states: the paper's positions, zero heading and steering."""
     iterations: int
@@ -50,9 +50,9 @@ def paper_setup(horizon=20):
     in the paper and are chosen here:
 
     * horizon N = 20 (2 s at Ts = 0.1): long enough for a bicycle with
-      |v| <= 1 to cross a quarter of the square and turn, short enough for
+      ``|v| <= 1`` to cross a quarter of the square and turn, short enough for
       sub-millisecond solves with a structure-exploiting backend.
-    * MPC weights: those of :data:`PAPER_MPC_OPTIONS` (documented there).
+    * MPC weights: those of ``PAPER_MPC_OPTIONS`` (documented there).
 
     Parameters
     ----------
@@ -129,7 +129,7 @@ def reproduce_paper(iterations=PAPER_ITERATIONS, backend=None, max_solver_iterat
     iterations : int
         Iterations of Algorithm 1 (100 in the paper).
     backend : str, optional
-        MPC backend; None picks :func:`default_backend`.
+        MPC backend; None picks ``default_backend()``.
     max_solver_iterations : int, optional
         Cap on the solver's iterations (fault injection: a starved solver
         fails, the robot applies its shifted previous plan and the run goes on).
@@ -179,15 +179,15 @@ class BicycleDemands:
     """
 
     speed: np.ndarray
-    """(K, M) |v| = ||p(k+1) - p(k)|| / Ts."""
+    """(K, M) ``|v| = ||p(k+1) - p(k)|| / Ts``."""
     turn_rate: np.ndarray
-    """(K, M) |theta(k+1) - theta(k)| / Ts, heading change per second [rad/s]."""
+    """(K, M) ``|theta(k+1) - theta(k)| / Ts``, heading change per second [rad/s]."""
     steering: np.ndarray
-    """(K, M) |gamma| = atan(|dtheta| L / (Ts |v|)) needed to turn to the heading of step
+    """(K, M) ``|gamma| = atan(|dtheta| L / (Ts |v|))`` needed to turn to the heading of step
     k; by (7) that turn happens during step k-1 at its speed, so pi/2 (impossible) where
     that speed is 0, e.g. at k = 0 when the first move is not along the initial heading."""
     steering_rate: np.ndarray
-    """(K-1, M) |delta| = |gamma(k+1) - gamma(k)| / Ts (signed steering angles)."""
+    """(K-1, M) ``|delta| = |gamma(k+1) - gamma(k)| / Ts`` (signed steering angles)."""
 
     def maxima(self):
         """Largest speed, turn rate, steering angle and steering rate over the run."""

@@ -140,22 +140,55 @@ class FleetResult:
 
     # -- plots (the paper's figures) -----------------------------------------
     def plot_snapshots(self, iterations=(1, 10, 20, 100), axes=None, density=None):
-        """Figure 1: positions and Voronoi cells at the given iterates; see
-        :func:`mpcc.viz.fleet.plot_snapshots`."""
+        """Figure 1: positions and Voronoi cells at the given iterates; see :func:`mpcc.plot_snapshots`.
+
+        Parameters
+        ----------
+        iterations : sequence of int
+            Iterates k to draw, one panel each.
+        axes : array of matplotlib Axes, optional
+            At least one per iterate; None makes a new figure.
+        density : callable, optional
+            Φ drawn under the cells.
+
+        Returns
+        -------
+        ndarray of matplotlib Axes
+        """
         from ..viz.fleet import plot_snapshots
 
         return plot_snapshots(self, iterations, axes=axes, density=density)
 
     def plot_cost(self, ax=None):
-        """Figure 2: coverage cost H over the iterations; see
-        :func:`mpcc.viz.fleet.plot_cost_history`."""
+        """Figure 2: coverage cost H over the iterations; see :func:`mpcc.plot_cost_history`.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Where to draw; None makes a new figure.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
         from ..viz.fleet import plot_cost_history
 
         return plot_cost_history(self, ax=ax)
 
     def plot_trajectories(self, ax=None, density=None):
-        """Figure 3: trajectories, final cells and centroids; see
-        :func:`mpcc.viz.fleet.plot_trajectories`."""
+        """Figure 3: trajectories, final cells and centroids; see :func:`mpcc.plot_trajectories`.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Where to draw; None makes a new figure.
+        density : callable, optional
+            Φ drawn under the cells.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
         from ..viz.fleet import plot_trajectories
 
         return plot_trajectories(self, ax=ax, density=density)
@@ -168,7 +201,7 @@ class FleetResult:
         """Write the result to ``path`` (``.npz``) atomically.
 
         The file is written to a temporary file in the same directory, flushed
-        to disk and moved over ``path`` with :func:`os.replace`, so a reader
+        to disk and moved over ``path`` with ``os.replace``, so a reader
         (or a crash) never sees a half-written file.
 
         Parameters
@@ -191,6 +224,17 @@ class FleetResult:
     @classmethod
     def load(cls, path, _with_extra=False):
         """Read a result written by :meth:`save`, validating it.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            A file written by :meth:`save`.
+        _with_extra : bool
+            Internal (checkpoints): return ``(result, extra)`` with the ``extra`` arrays.
+
+        Returns
+        -------
+        FleetResult
 
         Raises
         ------
@@ -294,7 +338,17 @@ class FleetResult:
             raise ValueError("metadata must be a dict")  # noqa: TRY004 -- a damaged file, not a caller error
 
     def truncated(self, iterations):
-        """The first ``iterations`` iterations of this run as a new result."""
+        """The first ``iterations`` iterations of this run as a new result.
+
+        Parameters
+        ----------
+        iterations : int
+            K' in ``[0, K]``.
+
+        Returns
+        -------
+        FleetResult
+        """
         K = int(iterations)
         if not 0 <= K <= self.iterations:
             raise ValueError(f"iterations must be in [0, {self.iterations}], got {iterations!r}")

@@ -82,6 +82,16 @@ def plot_snapshots(result, iterations=(1, 10, 20, 100), axes=None, density=None)
 
     Iterates beyond the run's length are replaced by the last iterate.
 
+    Parameters
+    ----------
+    result : FleetResult
+    iterations : sequence of int
+        Iterates k, one panel each.
+    axes : array of matplotlib Axes, optional
+        At least one per iterate; None makes a new figure.
+    density : callable, optional
+        Φ drawn under the cells.
+
     Returns
     -------
     (2, 2) ndarray of Axes
@@ -107,6 +117,14 @@ def plot_cost_history(result, ax=None, optimal_cost=None):
     Reference updates (Algorithm 1, line 9) are marked; the known optimum is
     drawn as a dashed line when the result's metadata (or ``optimal_cost``)
     has it.
+
+    Parameters
+    ----------
+    result : FleetResult
+    ax : matplotlib Axes, optional
+        Where to draw; None makes a new figure.
+    optimal_cost : float, optional
+        H*, overriding ``result.metadata["optimal_cost"]``.
 
     Returns
     -------
@@ -136,6 +154,14 @@ def plot_cost_gap(result, ax=None, optimal_cost=None):
     Uses :func:`mpcc.plot_cost`; needs the optimum (from the result's
     metadata or ``optimal_cost``), else plots H itself on a log scale.
 
+    Parameters
+    ----------
+    result : FleetResult
+    ax : matplotlib Axes, optional
+        Where to draw; None makes a new figure.
+    optimal_cost : float, optional
+        H*, overriding ``result.metadata["optimal_cost"]``.
+
     Returns
     -------
     matplotlib Axes
@@ -161,6 +187,14 @@ def plot_cost_gap(result, ax=None, optimal_cost=None):
 def plot_trajectories(result, ax=None, density=None):
     """Figure 3: trajectories (dotted), final Voronoi cells and centroids.
 
+    Parameters
+    ----------
+    result : FleetResult
+    ax : matplotlib Axes, optional
+        Where to draw; None makes a new figure.
+    density : callable, optional
+        Φ drawn under the cells.
+
     Returns
     -------
     matplotlib Axes
@@ -185,11 +219,12 @@ def plot_demands(demands, limits, ax=None):
     ----------
     demands : dict of str -> dict
         ``{"Lloyd (single integrators)": maxima, "MPCC": maxima, ...}`` with the
-        maxima of :meth:`mpcc.experiments.paper.BicycleDemands.maxima` /
-        :func:`mpcc.experiments.paper.applied_demands`.
+        maxima of :meth:`mpcc.BicycleDemands.maxima` / :func:`mpcc.applied_demands`.
     limits : dict of str -> float
-        The bound of each quantity (e.g. :data:`mpcc.experiments.paper.BICYCLE_LIMITS`);
+        The bound of each quantity (e.g. ``mpcc.experiments.paper.BICYCLE_LIMITS``);
         quantities without a bound are skipped.
+    ax : matplotlib Axes, optional
+        Where to draw; None makes a new figure.
 
     Returns
     -------
@@ -214,7 +249,18 @@ def plot_demands(demands, limits, ax=None):
 
 
 def paper_figures(result, density=None):
-    """The three figures of the paper as matplotlib Figures ``(fig1, fig2, fig3)``."""
+    """The three figures of the paper as matplotlib Figures ``(fig1, fig2, fig3)``.
+
+    Parameters
+    ----------
+    result : FleetResult
+    density : callable, optional
+        Φ drawn under the cells.
+
+    Returns
+    -------
+    tuple of 3 matplotlib Figures
+    """
     import matplotlib.pyplot as plt
 
     fig1, axes = plt.subplots(2, 2, figsize=(8, 8))

@@ -171,7 +171,7 @@ def rerun_panel(positions=None, robots=4, horizon=20, iterations=40, density="un
     horizon, iterations : int
         MPC horizon N and iterations of Algorithm 1.
     density : str
-        One of :data:`DENSITIES`.
+        One of the keys of ``DENSITIES`` (``mpcc.viz.widgets``).
     backend : str
         MPC backend.  IPOPT by default: arbitrary start data reach problems
         the paper's run never poses, and on one of them (N = 8, a cold start

@@ -157,7 +157,7 @@ def terminal_ingredients(f, x_eq, u_eq, Q, R, u_bounds=None, x_bounds=None, c=No
         Seed of the step-4 sampler (the certificate uses ``seed + 1``).
     rtol : float
         Relative accuracy of the alpha bisection.
-    verify : bool
+    verify, verify_samples : bool, int
         Attach :func:`verify_terminal_set` with ``verify_samples`` samples as ``.certificate``
         (skipped when alpha is infinite: a model without bounds whose remainder never breaks
         the condition, e.g. a linear one, has the whole space as terminal set).
@@ -173,7 +173,7 @@ def terminal_ingredients(f, x_eq, u_eq, Q, R, u_bounds=None, x_bounds=None, c=No
     Raises
     ------
     NotStabilizableError
-        If (A, B) has an uncontrollable eigenvalue with |lambda| >= 1 (PBH test).
+        If (A, B) has an uncontrollable eigenvalue with ``|lambda| >= 1`` (PBH test).
     ValueError
         For bad shapes or weights, a non-equilibrium, an equilibrium on or outside the bounds,
         or c outside its range.

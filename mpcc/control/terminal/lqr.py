@@ -20,7 +20,16 @@ __all__ = ["NotStabilizableError", "linearise"]
 
 
 class NotStabilizableError(ValueError):
-    """The linearisation at the equilibrium has an uncontrollable mode with |lambda| >= 1.
+    """The linearisation at the equilibrium has an uncontrollable mode with ``|lambda| >= 1``.
+
+    Parameters
+    ----------
+    message : str
+        What failed, naming the uncontrollable modes.
+    eigenvalues : sequence of complex, optional
+        Stored as the attribute ``eigenvalues``.
+    directions : sequence of ndarray, optional
+        Stored as the attribute ``directions``.
 
     Attributes
     ----------

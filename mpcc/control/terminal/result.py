@@ -36,9 +36,13 @@ class TerminalCertificate:
     decrease_violations: int
     """Samples violating ``V(F(x)) - V(x) <= -x'Q*x``."""
     worst_input_margin: float
+    """Smallest input margin over the samples (negative: a violation)."""
     worst_state_margin: float
+    """Smallest state margin over the samples."""
     worst_invariance_margin: float
+    """Smallest invariance margin over the samples."""
     worst_decrease_margin: float
+    """Smallest decrease margin over the samples."""
     worst_decrease_point: np.ndarray = field(repr=False)
     """Deviation ``x - x_eq`` (nx,) with the smallest decrease margin."""
     tol: float = 1e-9
@@ -101,11 +105,15 @@ class TerminalIngredients:
     condition: str
     """Step-4 condition used: "split" (2 c1 + c2 <= c) or "exact"."""
     Q: np.ndarray
+    """(nx, nx) state weight."""
     R: np.ndarray
+    """(nu, nu) input weight."""
     Q_star: np.ndarray
     """(nx, nx) Q + K' R K."""
     x_eq: np.ndarray
+    """(nx,) equilibrium state."""
     u_eq: np.ndarray
+    """(nu,) equilibrium input."""
     u_polytope: tuple
     """(A_u, b_u) of the absolute input constraints (rows with finite b; possibly 0 rows)."""
     x_polytope: tuple
@@ -154,17 +162,37 @@ class TerminalIngredients:
         return self.B.shape[1]
 
     def terminal_law(self, x):
-        """Terminal input ``u_eq + K (x - x_eq)`` for states x (..., nx) -> (..., nu)."""
+        """Terminal input ``u_eq + K (x - x_eq)`` for states x (..., nx) -> (..., nu).
+
+        Parameters
+        ----------
+        x : (..., nx) array_like
+            States.
+        """
         x = np.asarray(x, dtype=float)
         return self.u_eq + (x - self.x_eq) @ self.K.T
 
     def level(self, x):
-        """``(x - x_eq)' P (x - x_eq)`` for states x (..., nx) -> (...)."""
+        """``(x - x_eq)' P (x - x_eq)`` for states x (..., nx) -> (...).
+
+        Parameters
+        ----------
+        x : (..., nx) array_like
+            States.
+        """
         d = np.asarray(x, dtype=float) - self.x_eq
         return np.einsum("...i,ij,...j->...", d, self.P, d)
 
     def contains(self, x, tol=1e-12):
-        """True where ``level(x) <= alpha (1 + tol)``."""
+        """True where ``level(x) <= alpha (1 + tol)``.
+
+        Parameters
+        ----------
+        x : (..., nx) array_like
+            States.
+        tol : float
+            Relative slack on alpha.
+        """
         return self.level(x) <= self.alpha * (1.0 + tol)
 
     def summary(self) -> str:
