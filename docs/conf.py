@@ -23,6 +23,8 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 os.environ["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"
 os.environ.setdefault("PYDEVD_DISABLE_FILE_VALIDATION", "1")
 
+import mpcc_docs
+
 import mpcc
 
 project = "mpcc"
@@ -69,7 +71,7 @@ myst_heading_anchors = 3
 # MPCC_DOCS_NB_EXECUTION=off only for quick local iterations on the text (no outputs then).
 nb_execution_mode = os.environ.get("MPCC_DOCS_NB_EXECUTION", "cache")
 nb_execution_cache_path = str(mpcc_docs.execution_cache(HERE / "_build" / ".jupyter_cache", ROOT / "mpcc"))
-nb_execution_timeout = int(os.environ.get("MPCC_DOCS_TIMEOUT", "300"))   # seconds per cell
+nb_execution_timeout = int(os.environ.get("MPCC_DOCS_TIMEOUT", "120"))   # seconds per cell (slowest: ~3 s)
 nb_execution_raise_on_error = True      # a failing notebook fails the build
 nb_execution_show_tb = True
 nb_execution_excludepatterns = []
