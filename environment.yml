@@ -19,6 +19,7 @@ dependencies:
   - nbmake>=1.5
   - hypothesis>=6.80
   - pytest-xdist>=3.3
+  - numpydoc>=1.6
   # dev extra
   - pyinstrument>=4.6
   - nbstripout>=0.6

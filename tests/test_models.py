@@ -14,6 +14,7 @@ from mpcc import (
     check_position_invariance,
 )
 from mpcc.control.models import box_polytope
+from reference_models import eq7
 
 
 class Square:
@@ -29,11 +30,7 @@ def test_bicycle_is_eq7_exactly():
     for _ in range(20):
         x = rng.uniform([-1, -1, -3, -1.4], [1, 1, 3, 1.4])
         u = rng.uniform(-1, 1, 2)
-        px, py, th, g = x
-        v, d = u
-        expected = [px + 0.1 * math.cos(th) * v, py + 0.1 * math.sin(th) * v,
-                    th + 0.1 * math.tan(g) * v / 0.005, g + 0.1 * d]
-        np.testing.assert_allclose(b.step(x, u), expected, rtol=1e-15, atol=1e-15)
+        np.testing.assert_allclose(b.step(x, u), eq7(x, u), rtol=1e-15, atol=1e-15)
 
 
 def test_f_on_symbols_and_numbers_agree():
@@ -69,10 +66,12 @@ def test_steady_states_are_equilibria(model):
 
 def test_position_invariance():
     for m in (Bicycle(), Unicycle(), DragDoubleIntegrator()):
-        assert check_position_invariance(m) < 1e-14
+        check = check_position_invariance(m)
+        assert check.holds and check.residual < 1e-14
     # a robot pulled towards the origin is not position invariant
     spring = Model(lambda x, u: ca.vertcat(0.9 * x[0] + u[0], 0.9 * x[1] + u[1]), 2, 2, np.eye(2))
-    assert check_position_invariance(spring) > 1e-2
+    check = check_position_invariance(spring)
+    assert not check.holds and check.residual > 1e-2
 
 
 def test_with_region_and_validate_state():

@@ -1,12 +1,13 @@
 """Tests of the tracking MPC (4)-(5): closed loops, targets, terminal sets, warm starts, faults."""
 
-import math
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
+import mpcc
 from mpcc import Bicycle, ConvexPolygon, DragDoubleIntegrator, MPCSolution, TrackingMPC
+from reference_models import eq7
 
 SQUARE = ConvexPolygon.box(0.0, 0.0, 1.0, 1.0)
 
@@ -21,24 +22,10 @@ def mpc(bicycle):
     return TrackingMPC(bicycle)
 
 
-def eq7(x, u, Ts=0.1, L=0.005):
-    """Eq. (7) written out in plain floats, independent of the package."""
-    px, py, th, g = x
-    v, d = u
-    return np.array([px + Ts * math.cos(th) * v, py + Ts * math.sin(th) * v,
-                     th + Ts * math.tan(g) * v / L, g + Ts * d])
-
-
 def closed_loop(mpc, x0, reference, steps):
-    model = mpc.model
-    states, inputs, sols = [np.asarray(x0, float)], [], []
-    sol = None
-    for _ in range(steps):
-        sol = mpc.solve(states[-1], reference, warm_start=sol)
-        sols.append(sol)
-        inputs.append(sol.u0)
-        states.append(model.step(states[-1], sol.u0))
-    return np.array(states), np.array(inputs), sols
+    """mpcc.closed_loop, unpacked into (states, inputs, solutions)."""
+    loop = mpcc.closed_loop(mpc, x0, reference, steps)
+    return loop.states, loop.inputs, loop.solutions
 
 
 # x0 and references: straight ahead, needing turns (behind, sideways, diagonal), a small sideways offset

@@ -42,8 +42,19 @@ def test_closed_loop_helper_and_plots():
     np.testing.assert_array_equal(run.states, BIKE.simulate(run.states[0], run.inputs))
     xs, us = run.margins(BIKE)
     assert xs.shape == (6,) and us.shape == (5,) and xs.min() >= 0 and us.min() >= 0
-    for ax in (plot_closed_loop(run, BIKE), plot_margins(run, BIKE), plot_solve_times({"ipopt": run})):
-        assert hasattr(ax, "plot")
+    # what is drawn is the data: the applied path, the margins and the solve times
+    ax = plot_closed_loop(run, BIKE)
+    applied = [ln for ln in ax.get_lines() if ln.get_label() == "applied"]
+    assert len(applied) == 1
+    np.testing.assert_array_equal(np.c_[applied[0].get_xdata(), applied[0].get_ydata()], run.states[:, :2])
+    ax = plot_margins(run, BIKE)
+    lines = {ln.get_label(): ln for ln in ax.get_lines()}
+    np.testing.assert_array_equal(lines["state margin"].get_ydata(), xs)
+    np.testing.assert_array_equal(lines["input margin"].get_ydata(), us)
+    ax = plot_solve_times({"ipopt": run})
+    (line,) = ax.get_lines()
+    np.testing.assert_allclose(line.get_ydata(), 1e3 * run.solve_times)
+    assert ax.get_yscale() == "log"
     with pytest.raises(ValueError, match="steps must be a positive integer"):
         closed_loop(TrackingMPC(BIKE, horizon=3), [0.2, 0.2, 0, 0], [0.4, 0.3], 0)
     with pytest.raises(ValueError, match="ClosedLoop"):

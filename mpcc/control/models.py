@@ -18,12 +18,13 @@ constraints), :class:`Unicycle` and the holonomic :class:`DragDoubleIntegrator`
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
 from .._casadi import ThreadLocalBuffered
-from .._validate import ArgumentTypeError, as_matrix, as_vector, check_positive
+from .._validate import ArgumentTypeError, as_matrix, as_vector, check_int, check_positive
 
 __all__ = [
     "Bicycle",
@@ -588,7 +589,22 @@ class DragDoubleIntegrator(Model):
                          input_names=["ax", "ay"], state_labels=lx, input_labels=lu)
 
 
-def check_position_invariance(model, samples=200, scale=1.0, seed=0):
+@dataclass(frozen=True)
+class InvarianceCheck:
+    """The verdict of :func:`check_position_invariance` on Assumption 1."""
+
+    holds: bool
+    """The residual is at most the tolerance."""
+    residual: float
+    """Largest relative residual over the samples."""
+    samples: int
+    """Number of sampled (state, input, shift) triples."""
+
+    def __bool__(self):
+        return self.holds
+
+
+def check_position_invariance(model, samples=200, scale=1.0, seed=0, tol=1e-12):
     """Numerical check of Assumption 1: ``f(x + psi(p), u) = f(x, u) + psi(p)``.
 
     ``psi(p) = C^+ p`` (for a selector C this is the paper's ``[p' 0 ... 0]'``).
@@ -603,17 +619,19 @@ def check_position_invariance(model, samples=200, scale=1.0, seed=0):
     scale : float
     seed : int
 
+    tol : float
+        The residual below which Assumption 1 counts as holding.
+
     Returns
     -------
-    float
-        ``max |f(x + psi(p), u) - f(x, u) - psi(p)|`` over the samples, relative to
-        ``1 + |p|_inf`` (so round-off of large shifts does not count): ~1e-16 for a
-        position-invariant model, O(1) otherwise.
+    InvarianceCheck
+        ``.residual``: ``max |f(x + psi(p), u) - f(x, u) - psi(p)|`` over the samples,
+        relative to ``1 + |p|_inf`` (so round-off of large shifts does not count): ~1e-16
+        for a position-invariant model, O(1) otherwise; ``.holds``: ``residual <= tol``.
     """
     if not isinstance(model, Model):
         raise ValueError("model must be an mpcc.Model")
-    if int(samples) != samples or samples < 1:
-        raise ValueError(f"samples must be a positive integer, got {samples!r}")
+    samples = check_int(samples, "samples", 1)
     scale = check_positive(scale, "scale")
     rng = np.random.default_rng(seed)
     psi = np.linalg.pinv(model.C)
@@ -640,4 +658,4 @@ def check_position_invariance(model, samples=200, scale=1.0, seed=0):
         lhs = model.step(x + psi @ p, u)
         rhs = model.step(x, u) + psi @ p
         worst = max(worst, float(np.max(np.abs(lhs - rhs))) / (1.0 + np.max(np.abs(p))))
-    return worst
+    return InvarianceCheck(holds=worst <= tol, residual=worst, samples=int(samples))

@@ -71,6 +71,8 @@ class MPCSolution:
         Steady-state decision variables (``(r_bar, s)``), used for warm starts.
     x0, reference : ndarray
         The data this solution was computed for.
+    lam_g, lam_x : ndarray
+        Constraint and bound multipliers (warm start of the next solve); None for a fallback.
     """
 
     u0: np.ndarray

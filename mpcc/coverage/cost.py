@@ -163,7 +163,18 @@ def cell_moments(positions, region, density=None):
 
 
 def cell_masses(positions, region, density=None):
-    """(M,) ndarray: ``∫_{V_i(p)} Φ`` for each robot (the area when Φ = 1)."""
+    """The mass ``∫_{V_i(p)} Φ`` of each robot's cell (its area when Φ = 1).
+
+    Parameters
+    ----------
+    positions : (M, 2) array_like
+    region : ConvexPolygon
+    density : None, UniformDensity or callable, optional
+
+    Returns
+    -------
+    (M,) ndarray
+    """
     return cell_moments(positions, region, density).mass
 
 

@@ -146,9 +146,9 @@ class FleetResult:
 
         return plot_snapshots(self, iterations, axes=axes, density=density)
 
-    def plot_cost(self, ax=None):
-        """Figure 2: coverage cost H over the iterations; see
-        :func:`mpcc.viz.fleet.plot_cost_history`."""
+    def plot_cost_history(self, ax=None):
+        """Figure 2: coverage cost H over the iterations with the reference updates; see
+        :func:`mpcc.plot_cost_history`."""
         from ..viz.fleet import plot_cost_history
 
         return plot_cost_history(self, ax=ax)

@@ -82,6 +82,17 @@ def plot_snapshots(result, iterations=(1, 10, 20, 100), axes=None, density=None)
 
     Iterates beyond the run's length are replaced by the last iterate.
 
+    Parameters
+    ----------
+    result : FleetResult
+        A run of :func:`mpcc.simulate_mpcc`.
+    iterations : sequence of int
+        The iterates to show.
+    axes : array of matplotlib Axes, optional
+        At least ``len(iterations)`` Axes; a grid of two columns is made when None.
+    density : callable, optional
+        The run's density (for the centroids).
+
     Returns
     -------
     (2, 2) ndarray of Axes
@@ -107,6 +118,14 @@ def plot_cost_history(result, ax=None, optimal_cost=None):
     Reference updates (Algorithm 1, line 9) are marked; the known optimum is
     drawn as a dashed line when the result's metadata (or ``optimal_cost``)
     has it.
+
+    Parameters
+    ----------
+    result : FleetResult
+        A run of :func:`mpcc.simulate_mpcc`.
+    ax : matplotlib Axes, optional
+    optimal_cost : float, optional
+        The optimum H*, if the metadata does not hold it.
 
     Returns
     -------
@@ -136,6 +155,14 @@ def plot_cost_gap(result, ax=None, optimal_cost=None):
     Uses :func:`mpcc.plot_cost`; needs the optimum (from the result's
     metadata or ``optimal_cost``), else plots H itself on a log scale.
 
+    Parameters
+    ----------
+    result : FleetResult
+        A run of :func:`mpcc.simulate_mpcc`.
+    ax : matplotlib Axes, optional
+    optimal_cost : float, optional
+        The optimum H*, if the metadata does not hold it.
+
     Returns
     -------
     matplotlib Axes
@@ -160,6 +187,14 @@ def plot_cost_gap(result, ax=None, optimal_cost=None):
 
 def plot_trajectories(result, ax=None, density=None):
     """Figure 3: trajectories (dotted), final Voronoi cells and centroids.
+
+    Parameters
+    ----------
+    result : FleetResult
+        A run of :func:`mpcc.simulate_mpcc`.
+    ax : matplotlib Axes, optional
+    density : callable, optional
+        The run's density (for the centroids).
 
     Returns
     -------
@@ -190,6 +225,7 @@ def plot_demands(demands, limits, ax=None):
     limits : dict of str -> float
         The bound of each quantity (e.g. :data:`mpcc.experiments.paper.BICYCLE_LIMITS`);
         quantities without a bound are skipped.
+    ax : matplotlib Axes, optional
 
     Returns
     -------
@@ -214,7 +250,20 @@ def plot_demands(demands, limits, ax=None):
 
 
 def paper_figures(result, density=None):
-    """The three figures of the paper as matplotlib Figures ``(fig1, fig2, fig3)``."""
+    """The three figures of the paper as matplotlib Figures.
+
+    Parameters
+    ----------
+    result : FleetResult
+        A run of :func:`mpcc.simulate_mpcc`.
+    density : callable, optional
+        The run's density (for the centroids).
+
+    Returns
+    -------
+    fig1, fig2, fig3 : matplotlib Figure
+        Positions and cells at k = 1, 10, 20, 100; the cost H and its gap; trajectories.
+    """
     import matplotlib.pyplot as plt
 
     fig1, axes = plt.subplots(2, 2, figsize=(8, 8))

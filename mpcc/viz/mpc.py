@@ -66,7 +66,18 @@ def plot_closed_loop(result, model, predictions_every=5, ax=None):
 def plot_margins(result, model, ax=None):
     """Smallest constraint slack ``min_j (b_j - a_j' z)`` of the applied states and inputs.
 
-    Negative would be a violation.  Returns the Axes.
+    Negative would be a violation.
+
+    Parameters
+    ----------
+    result : ClosedLoop
+    model : Model
+        The robot's model (its constraint rows).
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    matplotlib Axes
     """
     ax = new_axes(ax, (5, 5))
     xs, us = result.margins(model)
@@ -80,7 +91,18 @@ def plot_margins(result, model, ax=None):
 
 
 def plot_solve_times(results, ax=None):
-    """Per-step solve times [ms] of several closed loops, ``results = {label: ClosedLoop}``."""
+    """Per-step solve times [ms] of several closed loops, on a log scale.
+
+    Parameters
+    ----------
+    results : dict of str -> ClosedLoop
+        Closed loops by label (e.g. by backend).
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    matplotlib Axes
+    """
     ax = new_axes(ax, (5, 5))
     for label, res in results.items():
         t = res.solve_times * 1e3

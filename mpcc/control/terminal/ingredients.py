@@ -157,6 +157,8 @@ def terminal_ingredients(f, x_eq, u_eq, Q, R, u_bounds=None, x_bounds=None, c=No
         Seed of the step-4 sampler (the certificate uses ``seed + 1``).
     rtol : float
         Relative accuracy of the alpha bisection.
+    verify_samples : int
+        Samples of the certificate (>= 10).
     verify : bool
         Attach :func:`verify_terminal_set` with ``verify_samples`` samples as ``.certificate``
         (skipped when alpha is infinite: a model without bounds whose remainder never breaks

@@ -22,6 +22,13 @@ __all__ = ["NotStabilizableError", "linearise"]
 class NotStabilizableError(ValueError):
     """The linearisation at the equilibrium has an uncontrollable mode with |lambda| >= 1.
 
+    Parameters
+    ----------
+    message : str
+    eigenvalues : sequence of complex
+    directions : sequence of ndarray
+        Stored as the attributes below.
+
     Attributes
     ----------
     eigenvalues : list of complex

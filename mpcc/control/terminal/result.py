@@ -36,9 +36,13 @@ class TerminalCertificate:
     decrease_violations: int
     """Samples violating ``V(F(x)) - V(x) <= -x'Q*x``."""
     worst_input_margin: float
+    """Smallest relative input margin over the samples."""
     worst_state_margin: float
+    """Smallest relative state margin."""
     worst_invariance_margin: float
+    """Smallest ``1 - V(F(x)) / alpha``."""
     worst_decrease_margin: float
+    """Smallest decrease margin."""
     worst_decrease_point: np.ndarray = field(repr=False)
     """Deviation ``x - x_eq`` (nx,) with the smallest decrease margin."""
     tol: float = 1e-9
@@ -101,11 +105,15 @@ class TerminalIngredients:
     condition: str
     """Step-4 condition used: "split" (2 c1 + c2 <= c) or "exact"."""
     Q: np.ndarray
+    """(nx, nx) stage state weight of the LQR design."""
     R: np.ndarray
+    """(nu, nu) stage input weight."""
     Q_star: np.ndarray
     """(nx, nx) Q + K' R K."""
     x_eq: np.ndarray
+    """(nx,) the equilibrium state."""
     u_eq: np.ndarray
+    """(nu,) the equilibrium input."""
     u_polytope: tuple
     """(A_u, b_u) of the absolute input constraints (rows with finite b; possibly 0 rows)."""
     x_polytope: tuple
