@@ -27,6 +27,7 @@ reproduce: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m mpcc bench --out results/bench
+	$(PY) benchmarks/report.py results/bench/bench.json README.md
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .hypothesis
