@@ -129,13 +129,7 @@ class TrackingMPC:
     def __init__(self, model, options=None, **overrides):
         if not isinstance(model, Model):
             raise ArgumentTypeError(f"model must be an mpcc.Model, got {type(model).__name__}")
-        if options is None:
-            options = MPCOptions()
-        elif isinstance(options, dict):
-            options = MPCOptions().replace(**options)
-        elif not isinstance(options, MPCOptions):
-            raise ArgumentTypeError(f"options must be an MPCOptions (or a dict of its fields), "
-                                    f"got {type(options).__name__}")
+        options = MPCOptions.coerce(options)
         if overrides:
             options = options.replace(**overrides)
         if options.backend not in available_backends():

@@ -93,6 +93,29 @@ class MPCOptions:
             raise ValueError("terminal='ellipsoid' needs ingredients with .P, .alpha and .K")
 
     @classmethod
+    def coerce(cls, value, name="options"):
+        """``value`` as MPCOptions: None gives the defaults, a dict its fields.
+
+        Parameters
+        ----------
+        value : MPCOptions, dict or None
+        name : str
+            The argument's name, for the message.
+
+        Returns
+        -------
+        MPCOptions
+        """
+        if value is None:
+            return cls()
+        if isinstance(value, dict):
+            return cls().replace(**value)
+        if not isinstance(value, cls):
+            raise ArgumentTypeError(f"{name} must be an MPCOptions (or a dict of its fields), "
+                                    f"got {type(value).__name__}")
+        return value
+
+    @classmethod
     def names(cls):
         """The option names, sorted (case-insensitively)."""
         return sorted((f.name for f in dataclasses.fields(cls)), key=str.lower)

@@ -56,13 +56,7 @@ def _robot_options(mpc_options, legacy, robot_options, horizon, backend, M):
     """One MPCOptions per robot from the fleet's options and the per-robot overrides."""
     from ..control.options import MPCOptions
 
-    if mpc_options is None:
-        mpc_options = MPCOptions()
-    elif isinstance(mpc_options, dict):
-        mpc_options = MPCOptions().replace(**mpc_options)
-    elif not isinstance(mpc_options, MPCOptions):
-        raise ArgumentTypeError(f"mpc_options must be an MPCOptions (or a dict of its fields), "
-                                f"got {type(mpc_options).__name__}")
+    mpc_options = MPCOptions.coerce(mpc_options, "mpc_options")
     MPCOptions.check_names(legacy)
     common = {**legacy}
     if horizon is not None:
