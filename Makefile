@@ -27,6 +27,7 @@ reproduce: $(STAMP)
 
 bench: $(STAMP)
 	$(PY) -m mpcc bench --out results/bench
+	$(PY) benchmarks/report.py results/bench/bench.json README.md
 
 # The documentation site: notebooks executed under MPCC_FAST=1 (cached in docs/_build/.jupyter_cache),
 # warnings are errors (-W), broken references too (-n), every page re-read (-E: warnings of unchanged

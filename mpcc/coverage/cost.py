@@ -163,15 +163,17 @@ def cell_moments(positions, region, density=None):
 
 
 def cell_masses(positions, region, density=None):
-    """(M,) ndarray: ``∫_{V_i(p)} Φ`` for each robot (the area when Φ = 1).
+    """The mass ``∫_{V_i(p)} Φ`` of each robot's cell (its area when Φ = 1).
 
     Parameters
     ----------
     positions : (M, 2) array_like
-        Robot positions in ``region``.
     region : ConvexPolygon
     density : None, UniformDensity or callable, optional
-        Φ, as for :func:`centroids`.
+
+    Returns
+    -------
+    (M,) ndarray
     """
     return cell_moments(positions, region, density).mass
 

@@ -159,8 +159,10 @@ class FleetResult:
 
         return plot_snapshots(self, iterations, axes=axes, density=density)
 
-    def plot_cost(self, ax=None):
-        """Figure 2: coverage cost H over the iterations; see :func:`mpcc.plot_cost_history`.
+    def plot_cost_history(self, ax=None):
+        """Figure 2: coverage cost H over the iterations with the reference updates.
+
+        See :func:`mpcc.plot_cost_history`.
 
         Parameters
         ----------

@@ -85,12 +85,13 @@ def plot_snapshots(result, iterations=(1, 10, 20, 100), axes=None, density=None)
     Parameters
     ----------
     result : FleetResult
+        A run of :func:`mpcc.simulate_mpcc`.
     iterations : sequence of int
-        Iterates k, one panel each.
+        The iterates to show.
     axes : array of matplotlib Axes, optional
-        At least one per iterate; None makes a new figure.
+        At least ``len(iterations)`` Axes; a grid of two columns is made when None.
     density : callable, optional
-        Φ drawn under the cells.
+        The run's density (for the centroids).
 
     Returns
     -------
@@ -121,10 +122,10 @@ def plot_cost_history(result, ax=None, optimal_cost=None):
     Parameters
     ----------
     result : FleetResult
+        A run of :func:`mpcc.simulate_mpcc`.
     ax : matplotlib Axes, optional
-        Where to draw; None makes a new figure.
     optimal_cost : float, optional
-        H*, overriding ``result.metadata["optimal_cost"]``.
+        The optimum H*, if the metadata does not hold it.
 
     Returns
     -------
@@ -157,10 +158,10 @@ def plot_cost_gap(result, ax=None, optimal_cost=None):
     Parameters
     ----------
     result : FleetResult
+        A run of :func:`mpcc.simulate_mpcc`.
     ax : matplotlib Axes, optional
-        Where to draw; None makes a new figure.
     optimal_cost : float, optional
-        H*, overriding ``result.metadata["optimal_cost"]``.
+        The optimum H*, if the metadata does not hold it.
 
     Returns
     -------
@@ -190,10 +191,10 @@ def plot_trajectories(result, ax=None, density=None):
     Parameters
     ----------
     result : FleetResult
+        A run of :func:`mpcc.simulate_mpcc`.
     ax : matplotlib Axes, optional
-        Where to draw; None makes a new figure.
     density : callable, optional
-        Φ drawn under the cells.
+        The run's density (for the centroids).
 
     Returns
     -------
@@ -224,7 +225,6 @@ def plot_demands(demands, limits, ax=None):
         The bound of each quantity (e.g. ``mpcc.experiments.paper.BICYCLE_LIMITS``);
         quantities without a bound are skipped.
     ax : matplotlib Axes, optional
-        Where to draw; None makes a new figure.
 
     Returns
     -------
@@ -249,17 +249,19 @@ def plot_demands(demands, limits, ax=None):
 
 
 def paper_figures(result, density=None):
-    """The three figures of the paper as matplotlib Figures ``(fig1, fig2, fig3)``.
+    """The three figures of the paper as matplotlib Figures.
 
     Parameters
     ----------
     result : FleetResult
+        A run of :func:`mpcc.simulate_mpcc`.
     density : callable, optional
-        Φ drawn under the cells.
+        The run's density (for the centroids).
 
     Returns
     -------
-    tuple of 3 matplotlib Figures
+    fig1, fig2, fig3 : matplotlib Figure
+        Positions and cells at k = 1, 10, 20, 100; the cost H and its gap; trajectories.
     """
     import matplotlib.pyplot as plt
 

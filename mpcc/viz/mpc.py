@@ -72,9 +72,8 @@ def plot_margins(result, model, ax=None):
     ----------
     result : ClosedLoop
     model : Model
-        The model whose constraints the slack is measured against.
+        The robot's model (its constraint rows).
     ax : matplotlib Axes, optional
-        Where to draw; None makes a new figure.
 
     Returns
     -------
@@ -92,14 +91,13 @@ def plot_margins(result, model, ax=None):
 
 
 def plot_solve_times(results, ax=None):
-    """Per-step solve times [ms] of several closed loops.
+    """Per-step solve times [ms] of several closed loops, on a log scale.
 
     Parameters
     ----------
     results : dict of str -> ClosedLoop
-        One line per closed loop, labelled by its key.
+        Closed loops by label (e.g. by backend).
     ax : matplotlib Axes, optional
-        Where to draw; None makes a new figure.
 
     Returns
     -------

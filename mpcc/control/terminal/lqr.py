@@ -25,11 +25,9 @@ class NotStabilizableError(ValueError):
     Parameters
     ----------
     message : str
-        What failed, naming the uncontrollable modes.
-    eigenvalues : sequence of complex, optional
-        Stored as the attribute ``eigenvalues``.
-    directions : sequence of ndarray, optional
-        Stored as the attribute ``directions``.
+    eigenvalues : sequence of complex
+    directions : sequence of ndarray
+        Stored as the attributes below.
 
     Attributes
     ----------
