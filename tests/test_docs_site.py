@@ -56,7 +56,12 @@ def test_bench_table_rejects_a_damaged_file(tmp_path):
 def test_every_public_name_is_on_one_api_page(tmp_path):
     import mpcc
 
+    (tmp_path / "generated").mkdir()
+    (tmp_path / "generated" / "mpcc.NoSuchName.rst").write_text("stale")
+    (tmp_path / "generated" / "mpcc.lloyd.rst").write_text("kept")
     pages = mpcc_docs.write_api_pages(tmp_path)
+    assert not (tmp_path / "generated" / "mpcc.NoSuchName.rst").exists()   # a stale stub is dropped
+    assert (tmp_path / "generated" / "mpcc.lloyd.rst").exists()
     listed = [n for names in pages.values() for n in names]
     public = sorted(n for n in mpcc.__all__ if not n.startswith("_"))
     assert sorted(listed) == public                      # each once, none missing

@@ -125,6 +125,11 @@ def write_api_pages(outdir=DOCS / "api"):
         path = outdir / f"{group}.rst"
         if not path.exists() or path.read_text() != text:   # unchanged pages keep their mtime
             path.write_text(text)
+    # stub pages of names that are gone (renamed, removed) would fail the build: drop them
+    names = {n for subs in table.values() for ns in subs.values() for n in ns}
+    for stub in (outdir / "generated").glob("mpcc.*.rst"):
+        if stub.stem.split(".")[1] not in names:
+            stub.unlink()
     return {g: sorted(n for names in table[g].values() for n in names) for g in GROUPS}
 
 
