@@ -20,7 +20,7 @@ __all__ = ["NotStabilizableError", "linearise"]
 
 
 class NotStabilizableError(ValueError):
-    """The linearisation at the equilibrium has an uncontrollable mode with |lambda| >= 1.
+    """The linearisation at the equilibrium has an uncontrollable mode with ``|lambda| >= 1``.
 
     Parameters
     ----------
