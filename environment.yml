@@ -14,6 +14,9 @@ dependencies:
   - ipywidgets>=8.0
   - jupyterlab>=4.0
   - tqdm>=4.60
+  - dask>=2024.1
+  - distributed>=2024.1
+  - pandas>=2.0
   # test extra
   - pytest>=7
   - nbmake>=1.5

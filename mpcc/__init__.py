@@ -61,6 +61,11 @@ _EXPORTS = {
     "reference_gate": "fleet",
     "reproduce_paper": "paper",
     "paper_setup": "paper",
+    # studies: run specs and sweeps
+    "RunSpec": "experiments.spec",
+    "SpecError": "experiments.spec",
+    "sweep": "experiments.sweep",
+    "SweepResult": "experiments.sweep",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -1,0 +1,530 @@
+"""Studies: many runs of Algorithm 1 from run specs, on Dask, resumable.
+
+:func:`sweep` takes a list of run specs (dicts or :class:`mpcc.RunSpec`), or a
+base spec and a grid (a Cartesian product over dotted keys such as
+``"fleet.seed"`` and ``"run.horizon"``), validates every spec before anything
+is submitted, runs them on a ``dask.distributed`` cluster (a local one by
+default) and returns a :class:`SweepResult`: a pandas table with one row per
+run and each run's :class:`mpcc.FleetResult`.
+
+Workers receive plain dict specs and build their models and controllers in
+their own process; no CasADi object is pickled.  With ``out=DIR`` every
+finished run is written at once (atomically) with the table, and a rerun into
+the same DIR skips the runs already there (a run's key is the hash of its
+canonical spec), so a killed study resumes where it stopped.
+
+Files in DIR: ``runs.csv`` (the table), ``runs/<key>.npz`` (each finished
+run's FleetResult), ``runs/<key>.json`` (its table row, spec and, for a
+failed run, the traceback), ``sweep.json`` (the specs of the last sweep).
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import logging
+import os
+import pathlib
+import secrets
+import socket
+import time
+import traceback
+
+from .spec import RunSpec, SpecError, _read_toml
+
+STATUS_DONE = "done"
+STATUS_FAILED = "failed"
+STATUS_PENDING = "pending"
+
+# table columns after the parameters
+RESULT_COLUMNS = ("status", "final_cost", "initial_cost", "updates", "solver_failures",
+                  "iterations", "wall_time_s", "solve_time_median_ms", "backend", "stop_reason",
+                  "worker", "error")
+
+_SWEEP_KEYS = ("base", "grid")
+
+
+# ----------------------------------------------------------------------------
+# expanding a sweep into run specs
+# ----------------------------------------------------------------------------
+def _set_dotted(spec, dotted, value, where):
+    parts = dotted.split(".")
+    if len(parts) < 2 or not all(parts):
+        raise SpecError(f"{where}: grid key {dotted!r} must be a dotted spec key such as "
+                        "'fleet.seed' or 'run.horizon'")
+    node = spec
+    for part in parts[:-1]:
+        child = node.get(part)
+        if child is None:
+            child = node[part] = {}
+        if not isinstance(child, dict):
+            raise SpecError(f"{where}: grid key {dotted!r}: {part!r} is not a table")
+        node = child
+    # a grid value that starts the fleet another way replaces the base's way
+    if parts[0] == "fleet" and len(parts) == 2 and parts[1] in ("robots", "positions", "x0"):
+        for other in ("robots", "positions", "x0", "seed"):
+            if other != parts[1] and not (parts[1] == "robots" and other == "seed"):
+                node.pop(other, None)
+    node[parts[-1]] = copy.deepcopy(value)
+
+
+def _flatten(d, prefix=""):
+    out = {}
+    for k, v in d.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v:
+            out.update(_flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out
+
+
+def expand(runs, grid=None):
+    """The run specs of a sweep, and the names of their parameters.
+
+    Parameters
+    ----------
+    runs : list of (dict or RunSpec), or dict, or RunSpec, or path
+        A list of specs; or one spec (the base) with ``grid``; or a sweep
+        dict ``{"base": spec, "grid": {...}}``; or the path of a sweep TOML
+        file (``[base]`` and ``[grid]`` tables).
+    grid : dict of str -> list, optional
+        Dotted spec keys and their values; the runs are the Cartesian
+        product, the first key varying slowest.
+
+    Returns
+    -------
+    specs : list of dict
+        Raw (not yet validated) specs.
+    params : list of str
+        The dotted keys that vary between the runs (the grid's keys, in order).
+    """
+    if isinstance(runs, (str, os.PathLike)):
+        runs = _read_toml(runs)
+    if isinstance(runs, dict) and "base" in runs:
+        extra = sorted(set(runs) - set(_SWEEP_KEYS))
+        if extra:
+            raise SpecError(f"sweep: unknown key(s) {extra}; a sweep has [base] and [grid]")
+        if grid is not None:
+            raise SpecError("sweep: give the grid either in the sweep dict or as grid=, not both")
+        grid = runs.get("grid", {})
+        runs = runs["base"]
+    if isinstance(runs, (dict, RunSpec)):
+        base = runs.to_dict() if isinstance(runs, RunSpec) else copy.deepcopy(runs)
+        grid = {} if grid is None else grid
+        if not isinstance(grid, dict):
+            raise SpecError(f"sweep: grid must be a table of dotted keys -> lists, got "
+                            f"{type(grid).__name__}")
+        keys = list(grid)
+        for k in keys:
+            values = grid[k]
+            if not isinstance(values, (list, tuple)) or len(values) == 0:
+                raise SpecError(f"grid.{k}: must be a non-empty list of values, got {values!r}")
+        specs = []
+        for i, combo in enumerate(itertools.product(*(grid[k] for k in keys))):
+            spec = copy.deepcopy(base)
+            for k, v in zip(keys, combo):
+                _set_dotted(spec, k, v, f"run {i}")
+            specs.append(spec)
+        return specs, keys
+    if isinstance(runs, (list, tuple)):
+        if grid is not None:
+            raise SpecError("sweep: grid= needs one base spec, not a list of specs")
+        if len(runs) == 0:
+            raise SpecError("sweep: no runs")
+        specs = [r.to_dict() if isinstance(r, RunSpec) else r for r in runs]
+        flat = [_flatten(s) if isinstance(s, dict) else {} for s in specs]
+        names = []
+        for f in flat:
+            names += [k for k in f if k not in names]
+        varying = [k for k in names
+                   if len({json.dumps(f.get(k), sort_keys=True, default=str) for f in flat}) > 1]
+        return specs, varying
+    raise TypeError(f"sweep: runs must be a list of specs, a spec with grid=, a sweep dict or a "
+                    f"TOML path, got {type(runs).__name__}")
+
+
+def _label(i, spec, params):
+    flat = _flatten(spec) if isinstance(spec, dict) else {}
+    shown = ", ".join(f"{k}={flat.get(k)!r}" for k in params)
+    return f"{i} ({shown})" if shown else f"{i}"
+
+
+def validate(specs, params=()):
+    """Validate every spec (and build its region, model and x0); the first error is raised.
+
+    Returns
+    -------
+    list of RunSpec
+
+    Raises
+    ------
+    ValueError
+        Naming the run (its index and parameters) and the key.
+    """
+    out = []
+    for i, raw in enumerate(specs):
+        label = _label(i, raw, params)
+        spec = RunSpec.from_dict(raw, run=label)
+        spec.build(run=label)
+        out.append(spec)
+    return out
+
+
+# ----------------------------------------------------------------------------
+# what runs on a worker
+# ----------------------------------------------------------------------------
+def _where_am_i():
+    return f"{socket.gethostname()}:{os.getpid()}"
+
+
+def execute(spec):
+    """Run one spec (a plain dict) in this process; never raises.
+
+    This is the function the workers run.  It checks that the backend's
+    solver plugin exists in this process's CasADi, runs the spec and returns
+    a dict with ``ok``, ``summary``, ``result`` (the FleetResult, or None),
+    ``error`` (a traceback, or None), ``worker`` and ``wall_time_s``.
+    """
+    t0 = time.perf_counter()
+    worker = _where_am_i()
+    try:
+        run_spec = RunSpec.from_dict(spec)
+        backend = run_spec.run_options.get("backend")
+        if backend is not None:
+            import casadi
+
+            if not casadi.has_nlpsol(backend):
+                raise RuntimeError(
+                    f"worker {worker}: backend {backend!r} needs the CasADi nlpsol plugin "
+                    f"{backend!r}, which this worker's CasADi {casadi.__version__} does not have "
+                    "(install a CasADi build with it on every worker, or choose another "
+                    "run.backend)"
+                )
+        result = run_spec.run(progress=False)
+        return {"ok": True, "summary": result.summary(), "result": result, "error": None,
+                "worker": worker, "wall_time_s": time.perf_counter() - t0}
+    except Exception:  # a failing run is data: recorded, and the others go on
+        return {"ok": False, "summary": None, "result": None, "error": traceback.format_exc(),
+                "worker": worker, "wall_time_s": time.perf_counter() - t0}
+
+
+def _row(record):
+    s = record.get("summary") or {}
+    return {
+        "status": STATUS_DONE if record["ok"] else STATUS_FAILED,
+        "final_cost": s.get("final_cost"),
+        "initial_cost": s.get("initial_cost"),
+        "updates": s.get("updates"),
+        "solver_failures": s.get("solver_failures"),
+        "iterations": s.get("iterations"),
+        "wall_time_s": s.get("wall_time_s", record.get("wall_time_s")),
+        "solve_time_median_ms": s.get("solve_time_median_ms"),
+        "backend": s.get("backend"),
+        "stop_reason": s.get("stop_reason"),
+        "worker": record.get("worker"),
+        "error": record.get("error"),
+    }
+
+
+# ----------------------------------------------------------------------------
+# files
+# ----------------------------------------------------------------------------
+def _atomic_text(path, text):
+    path = pathlib.Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    with open(tmp, "w") as fh:
+        fh.write(text)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+class _Store:
+    """DIR/runs.csv, DIR/runs/<key>.{npz,json}: what a resumed sweep finds."""
+
+    def __init__(self, out):
+        self.root = pathlib.Path(out)
+        self.runs = self.root / "runs"
+        self.runs.mkdir(parents=True, exist_ok=True)
+
+    def npz(self, key):
+        return self.runs / f"{key}.npz"
+
+    def finished(self, key):
+        """The stored row of a finished run, or None (failed runs are run again)."""
+        meta = self.runs / f"{key}.json"
+        if not (meta.is_file() and self.npz(key).is_file()):
+            return None
+        try:
+            record = json.loads(meta.read_text())
+        except (OSError, json.JSONDecodeError):
+            return None
+        row = record.get("row")
+        return row if row and row.get("status") == STATUS_DONE else None
+
+    def save(self, key, spec, record, row):
+        if record["ok"]:
+            record["result"].save(self.npz(key))  # atomic (FleetResult.save)
+        _atomic_text(self.runs / f"{key}.json",
+                     json.dumps({"key": key, "spec": spec, "row": row}, indent=1, default=str))
+
+    def write_table(self, table):
+        _atomic_text(self.root / "runs.csv", table.to_csv(index=False))
+
+
+# ----------------------------------------------------------------------------
+# the sweep
+# ----------------------------------------------------------------------------
+class SweepResult:
+    """The outcome of :func:`sweep`: a table with one row per run and each run's result.
+
+    Attributes
+    ----------
+    table : pandas.DataFrame
+        One row per run, in the order of the runs: ``run`` (index), ``key``
+        (hash of the canonical spec), the parameters (dotted spec keys),
+        ``status`` ("done", "failed" or "pending"), ``final_cost``,
+        ``initial_cost``, ``updates``, ``solver_failures``, ``iterations``,
+        ``wall_time_s``, ``solve_time_median_ms``, ``backend``,
+        ``stop_reason``, ``worker`` and ``error`` (traceback of a failed run).
+    specs : list of RunSpec
+        The validated specs, in the order of the table.
+    out : pathlib.Path or None
+        The directory the sweep wrote, if any.
+    skipped : int
+        Runs found finished in ``out`` and not run again.
+    """
+
+    def __init__(self, table, specs, out=None, results=None, skipped=0):
+        self.table = table
+        self.specs = list(specs)
+        self.out = None if out is None else pathlib.Path(out)
+        self._results = dict(results or {})
+        self.skipped = int(skipped)
+
+    def __len__(self):
+        return len(self.specs)
+
+    def __repr__(self):
+        counts = self.table["status"].value_counts().to_dict() if len(self.table) else {}
+        return f"SweepResult({len(self)} runs, {counts}, out={self.out})"
+
+    @property
+    def failed(self):
+        """The table's rows of failed runs."""
+        return self.table[self.table["status"] != STATUS_DONE]
+
+    def result(self, i):
+        """The :class:`mpcc.FleetResult` of run ``i`` (loaded from ``out`` when there).
+
+        Raises
+        ------
+        IndexError
+            No run ``i``.
+        ValueError
+            Run ``i`` failed (the message holds its error).
+        """
+        import mpcc
+
+        if not (isinstance(i, int) and -len(self) <= i < len(self)):
+            raise IndexError(f"run index {i!r} out of range for {len(self)} runs")
+        row = self.table.iloc[i]
+        if row["status"] != STATUS_DONE:
+            raise ValueError(f"run {i} did not finish ({row['status']}): {row['error']}")
+        key = row["key"]
+        if key in self._results:
+            return self._results[key]
+        if self.out is None:
+            raise ValueError(f"run {i}: result not kept (no out directory)")
+        return mpcc.FleetResult.load(self.out / "runs" / f"{key}.npz")
+
+    @classmethod
+    def load(cls, out):
+        """Read the sweep last written into ``out`` (its ``sweep.json`` and ``runs.csv``)."""
+        import pandas as pd
+
+        out = pathlib.Path(out)
+        specs = [RunSpec.from_dict(s) for s in json.loads((out / "sweep.json").read_text())["specs"]]
+        table = pd.read_csv(out / "runs.csv", keep_default_na=False, na_values=[""])
+        return cls(table, specs, out=out)
+
+
+def _default_workers():
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def _start_cluster(n_workers):
+    """A LocalCluster on 127.0.0.1: worker processes, one thread each."""
+    from distributed import LocalCluster
+
+    # every server of the cluster (scheduler, workers, their HTTP endpoints) on loopback only
+    return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
+                        host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                        worker_dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+
+
+def sweep(runs, *, grid=None, scheduler=None, out=None, progress=True, retries=2,
+          n_workers=None):
+    """Run many specs of Algorithm 1, in parallel on Dask, and tabulate them.
+
+    Parameters
+    ----------
+    runs : list of (dict or RunSpec), or dict, or RunSpec, or path
+        The runs: a list of specs; one base spec with ``grid``; a sweep dict
+        ``{"base": spec, "grid": {...}}``; or a sweep TOML file's path.
+    grid : dict of str -> list, optional
+        Dotted spec keys (``"fleet.seed"``, ``"run.horizon"``) and their
+        values; the runs are the Cartesian product over them.
+    scheduler : None, "serial", str or distributed.Client
+        None starts a ``dask.distributed.LocalCluster`` here (worker
+        processes, one thread each, ``n_workers`` of them) and closes it
+        afterwards; ``"tcp://HOST:PORT"`` uses that running scheduler (left
+        running); ``"serial"`` runs in this process, one run after the other;
+        a ``Client`` is used as it is.
+    out : str or os.PathLike, optional
+        Directory: each finished run is saved there at once (atomically),
+        with ``runs.csv``.  A rerun into the same directory skips the runs
+        already finished there (failed runs are run again).
+    progress : bool
+        A tqdm bar over the runs.
+    retries : int
+        Dask resubmits a run this many times when it is lost to something
+        other than its own error (a run's exception is recorded, not retried).
+        Runs on a worker that dies are moved to another worker by the
+        scheduler itself.
+    n_workers : int, optional
+        Workers of the LocalCluster (default: the cores available).
+
+    Returns
+    -------
+    SweepResult
+
+    Raises
+    ------
+    ValueError
+        A malformed spec, before anything is submitted; the message names the
+        run (index and parameters) and the key.
+    """
+    import pandas as pd
+
+    if scheduler is not None and not isinstance(scheduler, str) and \
+            not hasattr(scheduler, "submit"):
+        raise TypeError(f"scheduler must be None, 'serial', an address or a Client, got "
+                        f"{type(scheduler).__name__}")
+    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
+        raise ValueError(f"retries must be an integer >= 0, got {retries!r}")
+    if n_workers is not None and (isinstance(n_workers, bool) or not isinstance(n_workers, int)
+                                  or n_workers < 1):
+        raise ValueError(f"n_workers must be an integer >= 1, got {n_workers!r}")
+    raw, params = expand(runs, grid)
+    specs = validate(raw, params)
+    keys = [s.key() for s in specs]
+    flat = [_flatten(s.to_dict()) for s in specs]
+
+    rows = []
+    for i, (spec_flat, key) in enumerate(zip(flat, keys)):
+        row = {"run": i, "key": key}
+        for p in params:
+            v = spec_flat.get(p)
+            row[p] = json.dumps(v) if isinstance(v, (list, dict)) else v
+        row.update({c: None for c in RESULT_COLUMNS})
+        row["status"] = STATUS_PENDING
+        rows.append(row)
+
+    store = _Store(out) if out is not None else None
+    results, skipped = {}, 0
+    if store is not None:
+        _atomic_text(store.root / "sweep.json", json.dumps(
+            {"params": params, "specs": [s.to_dict() for s in specs]}, indent=1))
+        for row in rows:
+            done = store.finished(row["key"])
+            if done is not None:
+                row.update({c: done.get(c) for c in RESULT_COLUMNS})
+                skipped += 1
+    todo = list(dict.fromkeys(r["key"] for r in rows if r["status"] == STATUS_PENDING))
+    spec_of = dict(zip(keys, specs))
+
+    def table():
+        return pd.DataFrame(rows, columns=["run", "key", *params, *RESULT_COLUMNS])
+
+    def finish(key, record):
+        row_values = _row(record)
+        for row in rows:
+            if row["key"] == key:
+                row.update(row_values)
+        if record["ok"] and store is None:
+            results[key] = record["result"]
+        if store is not None:
+            store.save(key, spec_of[key].to_dict(), record, row_values)
+            store.write_table(table())
+        if bar is not None:
+            bar.update(1)
+
+    if store is not None:
+        store.write_table(table())
+    bar = None
+    if progress and todo:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(rows), initial=len(rows) - sum(
+            1 for r in rows if r["status"] == STATUS_PENDING), desc="sweep", unit="run")
+    try:
+        if not todo:
+            pass
+        elif scheduler == "serial":
+            for key in todo:
+                finish(key, execute(spec_of[key].to_dict()))
+        else:
+            _run_on_dask(todo, spec_of, scheduler, retries, n_workers, finish)
+    finally:
+        if bar is not None:
+            bar.close()
+    return SweepResult(table(), specs, out=out, results=results, skipped=skipped)
+
+
+def _run_on_dask(todo, spec_of, scheduler, retries, n_workers, finish):
+    from distributed import Client, as_completed
+
+    cluster = client = None
+    own_client = not hasattr(scheduler, "submit")
+    try:
+        if scheduler is None:
+            cluster = _start_cluster(n_workers or _default_workers())
+            client = Client(cluster)
+        elif own_client:
+            if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
+                raise ValueError(f"scheduler must be None, 'serial' or an address such as "
+                                 f"'tcp://127.0.0.1:8786', got {scheduler!r}")
+            client = Client(scheduler)
+        else:
+            client = scheduler
+        token = secrets.token_hex(4)  # this sweep's task names; a rerun never reuses stale ones
+        futures = {}
+        for key in todo:
+            fut = client.submit(execute, spec_of[key].to_dict(), key=f"mpcc-run-{key}-{token}",
+                                pure=False, retries=retries)
+            futures[fut] = key
+        try:
+            for fut in as_completed(list(futures)):
+                key = futures[fut]
+                try:
+                    record = fut.result()
+                except Exception:  # lost beyond retries (e.g. KilledWorker): recorded
+                    record = {"ok": False, "summary": None, "result": None,
+                              "error": traceback.format_exc(), "worker": None,
+                              "wall_time_s": None}
+                finish(key, record)
+                fut.release()
+        except BaseException:
+            client.cancel(list(futures))
+            raise
+    finally:
+        if own_client and client is not None:
+            client.close()
+        if cluster is not None:
+            cluster.close()
