@@ -1,8 +1,11 @@
-"""Command line: ``python -m mpcc reproduce|bench`` (also installed as ``mpcc``).
+"""Command line: ``python -m mpcc reproduce|run|plot|sweep|bench`` (also installed as ``mpcc``).
 
 ``reproduce`` runs the paper's Section 6 experiment (Algorithm 1, four
 bicycles (7)) and writes ``summary.json``, ``trajectory.npz`` and the paper's
-Figures 1-3 into ``--out``; ``bench`` runs the ``run()`` function of every
+Figures 1-3 into ``--out``; ``run SPEC.toml`` does the same for a set-up of
+one's own (a TOML run spec, :class:`mpcc.RunSpec`); ``plot RESULT.npz`` draws
+Figures 1-3 of a saved run; ``sweep SWEEP.toml`` runs a study
+(:func:`mpcc.sweep`) and writes ``runs.csv`` and one result per run; ``bench`` runs the ``run()`` function of every
 ``benchmarks/bench_*.py`` and writes ``bench.json``.
 """
 
@@ -41,7 +44,8 @@ def build_parser():
     parser = argparse.ArgumentParser(
         prog="mpcc", description="Model Predictive Coverage Control (Carron & Zeilinger, IFAC 2020)"
     )
-    sub = parser.add_subparsers(dest="command", required=True, metavar="{reproduce,bench}")
+    sub = parser.add_subparsers(dest="command", required=True,
+                                metavar="{reproduce,run,plot,sweep,bench}")
     rep = sub.add_parser("reproduce", help="run the paper's Section 6 experiment and write its figures")
     rep.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
     rep.add_argument("--iterations", type=_nonnegative_int, default=100,
@@ -51,6 +55,21 @@ def build_parser():
     rep.add_argument("--max-solver-iterations", type=_positive_int, default=None,
                      help="cap the solver's iterations (fault injection)")
     rep.add_argument("--quiet", action="store_true", help="no progress bar")
+    runp = sub.add_parser("run", help="run a set-up described in a TOML run spec")
+    runp.add_argument("spec", type=pathlib.Path, help="run spec (TOML, see DESIGN.md)")
+    runp.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
+    runp.add_argument("--backend", default=None, help="MPC backend (overrides run.backend)")
+    runp.add_argument("--quiet", action="store_true", help="no progress bar")
+    plotp = sub.add_parser("plot", help="draw Figures 1-3 of a saved run (result.npz)")
+    plotp.add_argument("result", type=pathlib.Path, help="a FleetResult file (result.npz)")
+    plotp.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
+    sweepp = sub.add_parser("sweep", help="run a sweep file ([base] spec and [grid]) on Dask")
+    sweepp.add_argument("sweep", type=pathlib.Path, help="sweep file (TOML)")
+    sweepp.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
+    sweepp.add_argument("--scheduler", default=None,
+                        help="'tcp://HOST:PORT' of a running Dask scheduler, 'serial', or "
+                             "'local' (default: a LocalCluster on this machine)")
+    sweepp.add_argument("--quiet", action="store_true", help="no progress bar")
     bench = sub.add_parser("bench", help="run benchmarks/bench_*.py and write bench.json")
     bench.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
     bench.add_argument("--benchmarks", type=pathlib.Path, default=None,
@@ -66,8 +85,13 @@ def _trajectory_arrays(result):
     return {n: getattr(result, n) for n in names}
 
 
-def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, quiet=False):
-    """Run the reproduction and write its files into ``out``; returns the summary dict."""
+def write_run(out, result, wall, density=None, extra=None):
+    """Write a run's files into ``out``: what ``reproduce``, ``run`` and ``plot`` write.
+
+    ``summary.json`` (``optimal_cost`` only where the set-up knows it),
+    ``trajectory.npz``, ``result.npz`` (the full :class:`mpcc.FleetResult`) and
+    the paper's Figures 1-3; returns the summary dict.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -75,29 +99,91 @@ def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, qui
     import numpy as np
 
     from .fleet import _atomic_savez, package_versions
-    from .fleet_plots import paper_figures
-    from .paper import reproduce_paper
 
     out = pathlib.Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
-    result = reproduce_paper(iterations=iterations, backend=backend,
-                             max_solver_iterations=max_solver_iterations, progress=not quiet)
-    wall = time.perf_counter() - t0
     summary = result.summary()
+    if summary.get("optimal_cost") is None:
+        summary.pop("optimal_cost", None)
     summary["wall_time_s"] = wall
-    summary["max_solver_iterations"] = max_solver_iterations
+    summary.update(extra or {})
     summary["versions"] = package_versions()
     _atomic_savez(str(out / "trajectory.npz"), {n: np.asarray(a) for n, a in
                                                 _trajectory_arrays(result).items()})
     result.save(out / "result.npz")
-    for name, fig in zip(("fig1.png", "fig2.png", "fig3.png"), paper_figures(result)):
-        fig.savefig(out / name, dpi=120)
-        plt.close(fig)
+    write_figures(out, result, density=density)
     tmp = out / ".summary.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2) + "\n")
     os.replace(tmp, out / "summary.json")
     return summary
+
+
+def write_figures(out, result, density=None):
+    """Write the paper's Figures 1-3 of ``result`` as ``fig1.png`` .. ``fig3.png`` into ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .fleet_plots import paper_figures
+
+    out = pathlib.Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    for name, fig in zip(("fig1.png", "fig2.png", "fig3.png"), paper_figures(result, density)):
+        fig.savefig(out / name, dpi=120)
+        plt.close(fig)
+
+
+def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, quiet=False):
+    """Run the reproduction and write its files into ``out``; returns the summary dict."""
+    from .paper import reproduce_paper
+
+    t0 = time.perf_counter()
+    result = reproduce_paper(iterations=iterations, backend=backend,
+                             max_solver_iterations=max_solver_iterations, progress=not quiet)
+    wall = time.perf_counter() - t0
+    return write_run(out, result, wall, extra={"max_solver_iterations": max_solver_iterations})
+
+
+def run(spec_path, out, backend=None, quiet=False):
+    """``python -m mpcc run``: run a TOML run spec and write what ``reproduce`` writes."""
+    from .experiments.spec import RunSpec
+
+    spec = RunSpec.from_toml(spec_path)
+    if backend is not None:
+        spec = RunSpec.from_dict({**spec.to_dict(), "run": {**spec.run_options, "backend": backend}})
+    setup = spec.build()
+    t0 = time.perf_counter()
+    result = spec.run(progress=not quiet)
+    return write_run(out, result, time.perf_counter() - t0, density=setup.density,
+                     extra={"spec": str(spec_path)})
+
+
+def plot(result_path, out):
+    """``python -m mpcc plot``: draw Figures 1-3 of a saved run (``result.npz``)."""
+    from .experiments.spec import RunSpec
+    from .fleet import FleetResult
+
+    path = pathlib.Path(result_path)
+    try:
+        result = FleetResult.load(path)
+    except ValueError as exc:
+        sibling = path.with_name("result.npz")
+        hint = f"; the full result of that run is {sibling}" if sibling.is_file() and \
+            sibling != path else ""
+        raise ValueError(f"{exc}{hint}") from None
+    spec = result.metadata.get("spec")
+    density = RunSpec.from_dict(spec).build().density if isinstance(spec, dict) else None
+    write_figures(out, result, density=density)
+
+
+def sweep_command(sweep_path, out, scheduler=None, quiet=False):
+    """``python -m mpcc sweep``: run a sweep file into ``out`` (``runs.csv`` + one result per run)."""
+    from .experiments.sweep import sweep
+
+    if scheduler == "local":
+        scheduler = None
+    return sweep(sweep_path, scheduler=scheduler, out=out, progress=not quiet)
 
 
 def _machine():
@@ -192,8 +278,29 @@ def main(argv=None):
                         "updates", "solver_failures", "max_constraint_violation", "wall_time_s",
                         "backend")
                 print(json.dumps({k: summary[k] for k in keys}, indent=2))
+        elif args.command == "run":
+            summary = run(args.spec, args.out, backend=args.backend, quiet=args.quiet)
+            if not args.quiet:
+                keys = ("iterations", "final_cost", "optimal_cost", "updates", "solver_failures",
+                        "wall_time_s", "backend")
+                print(json.dumps({k: summary[k] for k in keys if k in summary}, indent=2))
+        elif args.command == "plot":
+            plot(args.result, args.out)
+        elif args.command == "sweep":
+            result = sweep_command(args.sweep, args.out, scheduler=args.scheduler,
+                                   quiet=args.quiet)
+            failed = len(result.failed)
+            if not args.quiet:
+                print(f"{len(result)} runs ({result.skipped} already done, {failed} failed); "
+                      f"table: {args.out / 'runs.csv'}")
+            if failed:
+                print(f"mpcc sweep: {failed} run(s) failed; their errors are in "
+                      f"{args.out / 'runs.csv'}", file=sys.stderr)
+                return 1
         elif args.command == "bench":
             bench(args.out, benchmarks=args.benchmarks, quiet=args.quiet)
+    except FileNotFoundError as exc:
+        parser.exit(2, f"mpcc {args.command}: error: no such file: {exc.filename}\n")
     except (ValueError, TypeError) as exc:
         parser.exit(2, f"mpcc {args.command}: error: {exc}\n")
     return 0
