@@ -161,6 +161,14 @@ def run_keys():
     return sorted(set(_RUN_OWN) | ((_simulate_option_names() | _mpc_option_names()) - _NOT_SPEC))
 
 
+def _backends():
+    """The MPC backends this build knows (whether or not this CasADi has their plugin)."""
+    import mpcc
+
+    module = importlib.import_module(mpcc.TrackingMPC.__module__)
+    return tuple(getattr(module, "BACKENDS", ()))
+
+
 def _uses_mpc_options():
     import mpcc
 
@@ -294,8 +302,11 @@ def _check_run(table, run):
                                 minimum=0, integer=True)
     if out.get("horizon") is not None:
         out["horizon"] = _number(out["horizon"], "run.horizon", run, minimum=1, integer=True)
-    if out.get("backend") is not None and not isinstance(out["backend"], str):
-        raise SpecError(f"{_where('run.backend', run)}: must be a string, got {out['backend']!r}")
+    if out.get("backend") is not None:
+        backends = _backends()
+        if not isinstance(out["backend"], str) or (backends and out["backend"] not in backends):
+            raise SpecError(f"{_where('run.backend', run)}: must be one of {list(backends)}, "
+                            f"got {out['backend']!r}")
     for key in ("tol", "safety_radius", "gate_tol"):
         if out.get(key) is not None:
             out[key] = _number(out[key], f"run.{key}", run, minimum=0)

@@ -1,0 +1,231 @@
+"""RunSpec: the TOML run spec of DESIGN.md, its validation, its objects, and ``python -m mpcc run|plot``."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import mpcc
+from mpcc.__main__ import main
+from mpcc.experiments.spec import run_keys, sample_polygon
+
+BASE = {
+    "region": {"box": [0, 0, 1, 1]},
+    "fleet": {"model": "Bicycle", "robots": 4, "seed": 0},
+    "run": {"iterations": 3, "horizon": 5, "norm_epsilon": 1e-3,
+            "solver_options": {"ipopt.bound_relax_factor": 0.0}},
+}
+
+TOML = """
+[region]
+regular = { n = 5, radius = 1.0, center = [0.5, -0.5], rotation = 0.3 }
+[density]
+kind = "gaussian_mixture"
+means = [[0.7, -0.3], [0.2, -0.8]]
+covariances = [[[0.05, 0], [0, 0.05]], [[0.04, 0.01], [0.01, 0.03]]]
+weights = [0.6, 0.4]
+[fleet]
+model = "Unicycle"
+robots = 3
+seed = 7
+[run]
+iterations = 3
+horizon = 4
+"""
+
+
+def spec_with(**tables):
+    d = json.loads(json.dumps(BASE))
+    for name, table in tables.items():
+        if table is None:
+            d.pop(name, None)
+        else:
+            d[name] = table
+    return d
+
+
+# -- round trips ---------------------------------------------------------------
+def test_dict_round_trip_and_key():
+    spec = mpcc.RunSpec.from_dict(BASE)
+    again = mpcc.RunSpec.from_dict(spec.to_dict())
+    assert again == spec and again.key() == spec.key()
+    other = mpcc.RunSpec.from_dict(spec_with(fleet={"model": "Bicycle", "robots": 4, "seed": 1}))
+    assert other.key() != spec.key()
+    # ints and floats that TOML and JSON spell differently give the same canonical spec
+    assert mpcc.RunSpec.from_dict(spec_with(region={"box": [0.0, 0.0, 1.0, 1.0]})).key() == spec.key()
+
+
+def test_from_toml_equals_dict(tmp_path):
+    path = tmp_path / "spec.toml"
+    path.write_text(TOML)
+    spec = mpcc.RunSpec.from_toml(path)
+    assert spec.fleet == {"model": "Unicycle", "robots": 3, "seed": 7}
+    assert spec.run_options == {"iterations": 3, "horizon": 4}
+    assert spec.density["weights"] == [0.6, 0.4]
+    assert mpcc.RunSpec.from_dict(spec.to_dict()) == spec
+
+
+# -- the objects a spec describes -------------------------------------------------
+def test_regions():
+    box = mpcc.RunSpec.from_dict(spec_with(region={"box": [-1, 0, 2, 0.5]})).build().region
+    assert box.area == pytest.approx(1.5, rel=1e-12)
+    tri = [[0, 0], [2, 0], [0, 1]]
+    reg = mpcc.RunSpec.from_dict(spec_with(region={"vertices": tri},
+                                           fleet={"model": "Bicycle", "positions": [[0.2, 0.2]]}))
+    assert reg.build().region.area == pytest.approx(1.0, rel=1e-12)
+    n, r = 6, 2.0
+    hexagon = mpcc.RunSpec.from_dict(spec_with(region={"regular": {"n": n, "radius": r}})).build()
+    assert hexagon.region.area == pytest.approx(0.5 * n * r**2 * math.sin(2 * math.pi / n), rel=1e-12)
+    assert np.allclose(np.linalg.norm(hexagon.region.vertices, axis=1), r)
+
+
+def test_random_starts_are_reproducible_and_inside():
+    a = mpcc.RunSpec.from_dict(BASE).build()
+    b = mpcc.RunSpec.from_dict(BASE).build()
+    assert np.array_equal(a.x0, b.x0)
+    assert a.x0.shape == (4, 4) and np.all(a.x0[:, 2:] == 0)
+    assert np.all(a.region.contains(a.x0[:, :2]))
+    c = mpcc.RunSpec.from_dict(spec_with(fleet={"model": "Bicycle", "robots": 4, "seed": 1})).build()
+    assert not np.array_equal(a.x0, c.x0)
+
+
+def test_polygon_sampling_is_uniform():
+    """Sample mean -> the polygon's centroid; mass of a sub-triangle -> its area fraction."""
+    region = mpcc.ConvexPolygon(np.array([[0, 0], [3, 0], [4, 2], [1, 3], [-0.5, 1.5]], float))
+    n = 40000
+    pts = sample_polygon(region, n, np.random.default_rng(3))
+    assert np.all(region.contains(pts))
+    spread = np.sqrt(np.var(pts, axis=0) / n)
+    assert np.all(np.abs(pts.mean(axis=0) - region.centroid) < 5 * spread)
+    tri = mpcc.ConvexPolygon(region.vertices[[0, 2, 3]])
+    frac = tri.area / region.area
+    inside = np.mean(tri.contains(pts))
+    assert abs(inside - frac) < 5 * math.sqrt(frac * (1 - frac) / n)
+
+
+def test_positions_and_x0():
+    spec = mpcc.RunSpec.from_dict(spec_with(fleet={"model": "Bicycle",
+                                                   "positions": [[0.1, 0.2], [0.8, 0.9]]}))
+    x0 = spec.build().x0
+    assert np.array_equal(x0, [[0.1, 0.2, 0, 0], [0.8, 0.9, 0, 0]])
+    full = [[0.1, 0.2, 0.5, 0.1], [0.8, 0.9, -1.0, 0.0]]
+    assert np.array_equal(mpcc.RunSpec.from_dict(
+        spec_with(fleet={"model": "Bicycle", "x0": full})).build().x0, full)
+
+
+def test_density_and_model_factory():
+    d = {"kind": "gaussian_mixture", "means": [[0.3, 0.3]], "covariances": [[[0.02, 0], [0, 0.02]]]}
+    spec = mpcc.RunSpec.from_dict(spec_with(
+        density=d, fleet={"model": "mpcc:Unicycle", "model_options": {"v_max": 0.5},
+                          "robots": 2, "seed": 0}))
+    setup = spec.build()
+    q = np.random.default_rng(0).random((10, 2))
+    assert np.array_equal(setup.density(q), mpcc.GaussianMixture(d["means"], d["covariances"])(q))
+    assert isinstance(setup.model, mpcc.Unicycle) and setup.x0.shape == (2, setup.model.nx)
+    assert mpcc.RunSpec.from_dict(spec_with(density={"kind": "uniform"})).density is None
+
+
+def test_run_equals_simulate_mpcc():
+    spec = mpcc.RunSpec.from_dict(BASE)
+    result = spec.run(progress=False)
+    s = spec.build()
+    direct = mpcc.simulate_mpcc(s.model, s.x0, s.region, iterations=3, progress=False, **s.options)
+    assert np.array_equal(result.costs, direct.costs)
+    assert np.array_equal(result.states, direct.states)
+    assert result.metadata["spec"] == spec.to_dict()
+
+
+# -- bad specs -------------------------------------------------------------------
+@pytest.mark.parametrize("change, message", [
+    ({"run": {"horizion": 5}}, "run.horizion: unknown key (did you mean 'run.horizon'?)"),
+    ({"fleet": {"model": "Bicycel", "robots": 2, "seed": 0}}, "did you mean 'Bicycle'"),
+    ({"fleet": {"model": "Bicycle", "robots": 2}}, "fleet.seed: missing"),
+    ({"fleet": {"model": "Bicycle", "robots": 0, "seed": 0}}, "fleet.robots: must be an integer >= 1"),
+    ({"fleet": {"model": "Bicycle", "robots": 2, "seed": 0, "positions": [[0, 0]]}},
+     "exactly one of robots"),
+    ({"fleet": {"model": "Bicycle", "positions": [[0.5, 0.5], [3, 3]]}}, "robot 1 at [3.0, 3.0]"),
+    ({"fleet": {"model": "Bicycle", "x0": [[0.5, 0.5]]}}, "fleet.x0: rows must have nx = 4"),
+    ({"fleet": {"model": "Bicycle", "x0": [[0.5, 0.5, 0, 3.0]]}}, "robot 0: initial state"),
+    ({"fleet": {"model": "collections:OrderedDict", "robots": 2, "seed": 0}}, "not an mpcc.Model"),
+    ({"fleet": {"model": "no_such_module_xyz:f", "robots": 2, "seed": 0}}, "cannot import"),
+    ({"fleet": {"model": "Bicycle", "model_options": {"wheelbase": 1}, "robots": 2, "seed": 0}},
+     "fleet.model_options"),
+    ({"region": {"box": [0, 0, 1, 1], "vertices": [[0, 0], [1, 0], [0, 1]]}}, "exactly one of"),
+    ({"region": {"box": [1, 0, 0, 1]}}, "region.box: must be [xmin, ymin, xmax, ymax]"),
+    ({"region": {"regular": {"n": 2, "radius": 1}}}, "region.regular.n: must be an integer >= 3"),
+    ({"region": {"regular": {"n": 5, "radius": 1, "centre": [0, 0]}}},
+     "did you mean 'region.regular.center'"),
+    ({"density": {"kind": "gauss"}}, "density.kind: unknown kind 'gauss'"),
+    ({"density": {"kind": "gaussian_mixture", "means": [[0, 0]]}}, "density.covariances: missing"),
+    ({"run": {"iterations": -1}}, "run.iterations: must be an integer >= 0"),
+    ({"run": {"backend": "fast"}}, "run.backend: must be one of"),
+    ({"run": {"solver_options": {"x": object()}}}, "run.solver_options.x: must be plain data"),
+    ({"fleets": {}}, "fleets: unknown key (did you mean 'fleet'?)"),
+])
+def test_bad_specs_name_the_key(change, message):
+    with pytest.raises(ValueError) as exc:
+        mpcc.RunSpec.from_dict(spec_with(**change)).build()
+    assert message in str(exc.value)
+
+
+def test_documented_run_keys_pass_through_or_are_refused():
+    """tol / safety_radius: passed to simulate_mpcc where this build has them, else a clear error."""
+    for key, value in (("tol", 1e-3), ("safety_radius", 0.01)):
+        d = spec_with(run={"iterations": 1, "horizon": 3, key: value})
+        if key in run_keys():
+            assert mpcc.RunSpec.from_dict(d).build().options[key] == value
+        else:
+            with pytest.raises(ValueError, match=f"run.{key}: not supported by this mpcc build"):
+                mpcc.RunSpec.from_dict(d)
+
+
+# -- the command line ----------------------------------------------------------------
+def test_cli_run_and_plot(tmp_path):
+    spec = tmp_path / "spec.toml"
+    spec.write_text(TOML)
+    out = tmp_path / "run"
+    assert main(["run", str(spec), "--out", str(out), "--quiet", "--backend", "ipopt"]) == 0
+    for name in ("summary.json", "trajectory.npz", "result.npz", "fig1.png", "fig2.png", "fig3.png"):
+        assert (out / name).stat().st_size > 0, name
+    summary = json.loads((out / "summary.json").read_text())
+    assert "optimal_cost" not in summary  # unknown for this set-up
+    result = mpcc.FleetResult.load(out / "result.npz")
+    assert summary["final_cost"] == result.costs[-1] and summary["backend"] == "ipopt"
+    assert result.costs.shape == (4,) and result.states.shape == (4, 3, 3)
+    figs = tmp_path / "figs"
+    assert main(["plot", str(out / "result.npz"), "--out", str(figs)]) == 0
+    for name in ("fig1.png", "fig2.png", "fig3.png"):
+        assert (figs / name).read_bytes()[:4] == b"\x89PNG"
+
+
+def test_cli_run_optimal_cost_where_known(tmp_path):
+    spec = tmp_path / "spec.toml"
+    spec.write_text('[region]\nbox = [0, 0, 1, 1]\n[fleet]\nmodel = "Bicycle"\n'
+                    'positions = [[0.2, 0.3]]\n[run]\niterations = 1\nhorizon = 3\n'
+                    'optimal_cost = 0.16666666666666666\n')
+    assert main(["run", str(spec), "--out", str(tmp_path / "o"), "--quiet"]) == 0
+    assert json.loads((tmp_path / "o" / "summary.json").read_text())["optimal_cost"] == 1 / 6
+
+
+@pytest.mark.parametrize("text, message", [
+    ('[region]\nbox = [0, 0, 1, 1]\n[fleet]\nmodel = "Bicycle"\nrobots = 2\nseed = 0\n'
+     '[run]\nhorizion = 3\n', "run.horizion: unknown key"),
+    ("[region\n", "not valid TOML"),
+])
+def test_cli_bad_spec_exits_2(tmp_path, capsys, text, message):
+    spec = tmp_path / "bad.toml"
+    spec.write_text(text)
+    with pytest.raises(SystemExit) as exc:
+        main(["run", str(spec), "--out", str(tmp_path / "o")])
+    assert exc.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_cli_missing_files_exit_2(tmp_path, capsys):
+    for argv in (["run", str(tmp_path / "none.toml"), "--out", str(tmp_path)],
+                 ["plot", str(tmp_path / "none.npz"), "--out", str(tmp_path)]):
+        with pytest.raises(SystemExit) as exc:
+            main(argv)
+        assert exc.value.code == 2
+        assert "no such file" in capsys.readouterr().err

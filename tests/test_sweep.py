@@ -1,0 +1,255 @@
+"""mpcc.sweep on Dask: bit-identical to serial, survives a killed worker, resumes, rejects bad specs."""
+
+import json
+import os
+import pathlib
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import mpcc
+from mpcc.__main__ import main
+from mpcc.experiments import sweep as sweep_module
+from mpcc.experiments.spec import RunSpec
+
+BASE = {
+    "region": {"box": [0, 0, 1, 1]},
+    "fleet": {"model": "Bicycle", "robots": 3, "seed": 0},
+    "run": {"iterations": 4, "horizon": 4, "norm_epsilon": 1e-3,
+            "solver_options": {"ipopt.bound_relax_factor": 0.0}},
+}
+GRID = {"fleet.seed": [0, 1], "run.horizon": [4, 6]}
+# columns that a rerun reproduces exactly (wall and solve times are measured, workers vary)
+EXACT = ["run", "key", "fleet.seed", "run.horizon", "status", "final_cost", "initial_cost",
+         "updates", "solver_failures", "iterations", "backend"]
+
+
+@pytest.fixture(scope="module")
+def serial():
+    return mpcc.sweep(BASE, grid=GRID, scheduler="serial", progress=False)
+
+
+# -- expanding and validating ----------------------------------------------------------
+def test_grid_is_the_cartesian_product(serial):
+    t = serial.table
+    assert list(t["fleet.seed"]) == [0, 0, 1, 1] and list(t["run.horizon"]) == [4, 6, 4, 6]
+    assert list(t["run"]) == [0, 1, 2, 3] and t["key"].is_unique
+    assert (t["status"] == "done").all() and (t["iterations"] == 4).all()
+    for i in range(4):
+        r = serial.result(i)
+        assert r.costs[-1] == t["final_cost"][i]
+        assert r.metadata["spec"] == serial.specs[i].to_dict()
+        assert r.metadata["horizon"] == t["run.horizon"][i]
+
+
+def test_list_of_specs_tabulates_what_varies():
+    runs = [BASE, {**BASE, "run": {**BASE["run"], "iterations": 2}}]
+    specs, params = sweep_module.expand(runs)
+    assert params == ["run.iterations"] and len(specs) == 2
+    specs, params = sweep_module.expand({"base": BASE, "grid": {"fleet.robots": [2, 3, 4]}})
+    assert params == ["fleet.robots"] and [s["fleet"]["robots"] for s in specs] == [2, 3, 4]
+
+
+@pytest.mark.parametrize("runs, grid, message", [
+    (BASE, {"fleet.sed": [0, 1]}, "run 0 (fleet.sed=0): fleet.sed: unknown key (did you mean "
+                                  "'fleet.seed'?)"),
+    (BASE, {"run.horizon": [5, 0]}, "run 1 (run.horizon=0): run.horizon: must be an integer >= 1"),
+    (BASE, {"run.horizon": []}, "grid.run.horizon: must be a non-empty list"),
+    (BASE, {"seed": [1]}, "must be a dotted spec key"),
+    ([BASE, {**BASE, "fleet": {"model": "Bicycle", "positions": [[2, 2]]}}], None,
+     "fleet.positions=[[2, 2]]): fleet.positions: robot 0 at [2.0, 2.0] is outside"),
+    ({"base": BASE, "grid": {}, "grids": {}}, None, "unknown key(s) ['grids']"),
+    ([], None, "no runs"),
+])
+def test_bad_sweeps_are_rejected_before_anything_runs(tmp_path, runs, grid, message):
+    with pytest.raises(ValueError) as exc:
+        mpcc.sweep(runs, grid=grid, scheduler="serial", out=tmp_path / "o", progress=False)
+    assert message in str(exc.value)
+    assert not (tmp_path / "o").exists()
+
+
+# -- failures are data -----------------------------------------------------------------
+def test_a_raising_run_is_recorded_and_the_others_go_on(monkeypatch, serial):
+    original = RunSpec.run
+
+    def flaky(self, progress=True, **extra):
+        if self.fleet["seed"] == 1 and self.run_options["horizon"] == 4:
+            raise RuntimeError("injected failure")
+        return original(self, progress=progress, **extra)
+
+    monkeypatch.setattr(RunSpec, "run", flaky)
+    res = mpcc.sweep(BASE, grid=GRID, scheduler="serial", progress=False)
+    t = res.table
+    assert list(t["status"]) == ["done", "done", "failed", "done"]
+    assert "RuntimeError: injected failure" in t["error"][2] and "Traceback" in t["error"][2]
+    assert np.isnan(t["final_cost"][2]) or t["final_cost"][2] is None
+    assert list(res.failed["run"]) == [2]
+    with pytest.raises(ValueError, match="run 2 did not finish"):
+        res.result(2)
+    keep = [0, 1, 3]
+    assert list(t["final_cost"][keep]) == list(serial.table["final_cost"][keep])
+
+
+def test_missing_solver_plugin_is_a_clear_error(monkeypatch):
+    import casadi
+
+    monkeypatch.setattr(casadi, "has_nlpsol", lambda name: name != "fatrop")
+    spec = {**BASE, "run": {**BASE["run"], "backend": "fatrop", "iterations": 1}}
+    record = sweep_module.execute(spec)
+    assert not record["ok"]
+    assert "backend 'fatrop' needs the CasADi nlpsol plugin 'fatrop'" in record["error"]
+
+
+# -- resuming ---------------------------------------------------------------------------
+def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, monkeypatch, serial):
+    out = tmp_path / "study"
+    calls = []
+    original = sweep_module.execute
+
+    def interrupted(spec):
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        calls.append(spec)
+        return original(spec)
+
+    monkeypatch.setattr(sweep_module, "execute", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        mpcc.sweep(BASE, grid=GRID, scheduler="serial", out=out, progress=False)
+    monkeypatch.setattr(sweep_module, "execute", original)
+    done = sorted((out / "runs").glob("*.npz"))
+    assert len(done) == 2
+    partial = mpcc.SweepResult.load(out).table
+    assert list(partial["status"]) == ["done", "done", "pending", "pending"]
+    stamps = {p.name: p.stat().st_mtime_ns for p in done}
+
+    resumed = mpcc.sweep(BASE, grid=GRID, scheduler="serial", out=out, progress=False)
+    assert resumed.skipped == 2
+    assert {p.name: p.stat().st_mtime_ns for p in done} == stamps  # not run again
+    assert resumed.table[EXACT].equals(serial.table[EXACT])
+    reread = mpcc.SweepResult.load(out)
+    assert reread.table[EXACT].equals(serial.table[EXACT])
+    assert np.array_equal(reread.result(3).costs, serial.result(3).costs)
+    assert not [p for p in out.rglob(".*")]  # no temporary files left
+
+
+# -- Dask --------------------------------------------------------------------------------
+def test_local_cluster_is_bit_identical_to_serial(serial):
+    res = mpcc.sweep(BASE, grid=GRID, out=None, progress=False, n_workers=2)
+    assert res.table[EXACT].equals(serial.table[EXACT])
+    workers = set(res.table["worker"])
+    assert len(workers) == 2 and os.getpid() not in {int(w.rsplit(":", 1)[1]) for w in workers}
+    for i in range(4):
+        assert np.array_equal(res.result(i).states, serial.result(i).states)
+
+
+def _free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _dask(*args, log):
+    exe = pathlib.Path(sys.executable).with_name("dask")
+    return subprocess.Popen([str(exe), *args], stdout=log, stderr=subprocess.STDOUT,
+                            stdin=subprocess.DEVNULL, start_new_session=True)
+
+
+def _stop(proc):
+    if proc.poll() is None:
+        try:
+            os.killpg(proc.pid, signal.SIGTERM)
+            proc.wait(10)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            try:
+                os.killpg(proc.pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+            proc.wait(10)
+
+
+def test_real_scheduler_survives_a_killed_worker(tmp_path, serial):
+    """A `dask scheduler` and two `dask worker`s on 127.0.0.1; one is killed mid-sweep."""
+    from distributed import Client
+
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    log = open(tmp_path / "dask.log", "wb")
+    procs = []
+    try:
+        procs.append(_dask("scheduler", "--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1],
+                           "--no-dashboard", log=log))
+        for i in range(2):
+            procs.append(_dask("worker", address, "--nthreads", "1", "--no-nanny", "--host",
+                               "127.0.0.1", "--no-dashboard", "--name", f"w{i}", log=log))
+        with Client(address, timeout=60) as monitor:
+            monitor.wait_for_workers(2, timeout=60)
+            pid_of = monitor.run(os.getpid)  # worker address -> its process id
+            out = tmp_path / "study"
+            # eight runs: the grid twice over, with one more iteration (other keys)
+            grid = {"fleet.seed": [0, 1], "run.horizon": [4, 6], "run.iterations": [4, 5]}
+            box = {}
+            thread = threading.Thread(target=lambda: box.update(res=mpcc.sweep(
+                BASE, grid=grid, scheduler=address, out=out, progress=False)))
+            thread.start()
+            victim = busy = None
+            deadline = time.monotonic() + 60
+            while victim is None and time.monotonic() < deadline:
+                processing = monitor.processing()
+                for addr, tasks in processing.items():
+                    if tasks and len(list((out / "runs").glob("*.npz"))) >= 1:
+                        victim, busy = addr, tasks
+                        break
+                time.sleep(0.05)
+            assert victim is not None, "no worker got busy"
+            proc = next(p for p in procs[1:] if p.pid == pid_of[victim])
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait(10)
+            finished = {p.stem for p in (out / "runs").glob("*.npz")}
+            thread.join(120)
+            assert not thread.is_alive()
+        res = box["res"]
+        t = res.table
+        assert len(t) == 8 and t["key"].is_unique and (t["status"] == "done").all()
+        assert len(list((out / "runs").glob("*.npz"))) == 8
+        survivor = [pid for a, pid in pid_of.items() if a != victim][0]
+        # the runs the killed worker held and had not finished were run again, on the other one
+        lost = {k.split("-")[2] for k in busy} - finished
+        assert lost
+        for key in lost:
+            assert t.loc[t["key"] == key, "worker"].item().endswith(f":{survivor}")
+        # the four runs that are the serial fixture's end exactly where they did there
+        same = t[t["run.iterations"] == 4].reset_index(drop=True)
+        assert list(same["final_cost"]) == list(serial.table["final_cost"])
+    finally:
+        for p in reversed(procs):
+            _stop(p)
+        log.close()
+
+
+# -- the command line -----------------------------------------------------------------------
+def test_cli_sweep(tmp_path, capsys, serial):
+    path = tmp_path / "sweep.toml"
+    path.write_text(
+        '[base.region]\nbox = [0, 0, 1, 1]\n'
+        '[base.fleet]\nmodel = "Bicycle"\nrobots = 3\nseed = 0\n'
+        '[base.run]\niterations = 4\nhorizon = 4\nnorm_epsilon = 1e-3\n'
+        'solver_options = { "ipopt.bound_relax_factor" = 0.0 }\n'
+        '[grid]\n"fleet.seed" = [0, 1]\n"run.horizon" = [4, 6]\n')
+    out = tmp_path / "o"
+    assert main(["sweep", str(path), "--out", str(out), "--scheduler", "serial", "--quiet"]) == 0
+    import pandas as pd
+
+    table = pd.read_csv(out / "runs.csv")
+    assert list(table["final_cost"]) == list(serial.table["final_cost"])
+    assert sorted(p.stem for p in (out / "runs").glob("*.npz")) == sorted(table["key"])
+    assert json.loads((out / "sweep.json").read_text())["params"] == ["fleet.seed", "run.horizon"]
+    path.write_text(path.read_text().replace('"fleet.seed"', '"fleet.sede"'))
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", str(path), "--out", str(out), "--scheduler", "serial", "--quiet"])
+    assert exc.value.code == 2
+    assert "fleet.sede: unknown key (did you mean 'fleet.seed'?)" in capsys.readouterr().err
