@@ -95,7 +95,6 @@ def write_run(out, result, wall, density=None, extra=None):
     import matplotlib
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import numpy as np
 
     from .fleet import _atomic_savez, package_versions

@@ -209,8 +209,8 @@ def test_cli_run_optimal_cost_where_known(tmp_path):
 
 
 @pytest.mark.parametrize("text, message", [
-    ('[region]\nbox = [0, 0, 1, 1]\n[fleet]\nmodel = "Bicycle"\nrobots = 2\nseed = 0\n'
-     '[run]\nhorizion = 3\n', "run.horizion: unknown key"),
+    (('[region]\nbox = [0, 0, 1, 1]\n[fleet]\nmodel = "Bicycle"\nrobots = 2\nseed = 0\n'
+      '[run]\nhorizion = 3\n'), "run.horizion: unknown key"),
     ("[region\n", "not valid TOML"),
 ])
 def test_cli_bad_spec_exits_2(tmp_path, capsys, text, message):

@@ -57,8 +57,8 @@ def test_list_of_specs_tabulates_what_varies():
 
 
 @pytest.mark.parametrize("runs, grid, message", [
-    (BASE, {"fleet.sed": [0, 1]}, "run 0 (fleet.sed=0): fleet.sed: unknown key (did you mean "
-                                  "'fleet.seed'?)"),
+    (BASE, {"fleet.sed": [0, 1]},
+     "run 0 (fleet.sed=0): fleet.sed: unknown key (did you mean 'fleet.seed'?)"),
     (BASE, {"run.horizon": [5, 0]}, "run 1 (run.horizon=0): run.horizon: must be an integer >= 1"),
     (BASE, {"run.horizon": []}, "grid.run.horizon: must be a non-empty list"),
     (BASE, {"seed": [1]}, "must be a dotted spec key"),
@@ -178,7 +178,7 @@ def test_real_scheduler_survives_a_killed_worker(tmp_path, serial):
     from distributed import Client
 
     address = f"tcp://127.0.0.1:{_free_port()}"
-    log = open(tmp_path / "dask.log", "wb")
+    log = open(tmp_path / "dask.log", "wb")  # noqa: SIM115 - closed in finally, after the processes
     procs = []
     try:
         procs.append(_dask("scheduler", "--host", "127.0.0.1", "--port", address.rsplit(":", 1)[1],
@@ -216,7 +216,7 @@ def test_real_scheduler_survives_a_killed_worker(tmp_path, serial):
         t = res.table
         assert len(t) == 8 and t["key"].is_unique and (t["status"] == "done").all()
         assert len(list((out / "runs").glob("*.npz"))) == 8
-        survivor = [pid for a, pid in pid_of.items() if a != victim][0]
+        survivor = next(pid for a, pid in pid_of.items() if a != victim)
         # the runs the killed worker held and had not finished were run again, on the other one
         lost = {k.split("-")[2] for k in busy} - finished
         assert lost

@@ -205,7 +205,7 @@ def execute(spec):
         result = run_spec.run(progress=False)
         return {"ok": True, "summary": result.summary(), "result": result, "error": None,
                 "worker": worker, "wall_time_s": time.perf_counter() - t0}
-    except Exception:  # a failing run is data: recorded, and the others go on
+    except Exception:  # noqa: BLE001 - a failing run is data: recorded, and the others go on
         return {"ok": False, "summary": None, "result": None, "error": traceback.format_exc(),
                 "worker": worker, "wall_time_s": time.perf_counter() - t0}
 
@@ -514,7 +514,7 @@ def _run_on_dask(todo, spec_of, scheduler, retries, n_workers, finish):
                 key = futures[fut]
                 try:
                     record = fut.result()
-                except Exception:  # lost beyond retries (e.g. KilledWorker): recorded
+                except Exception:  # noqa: BLE001 - lost beyond retries (e.g. KilledWorker): recorded
                     record = {"ok": False, "summary": None, "result": None,
                               "error": traceback.format_exc(), "worker": None,
                               "wall_time_s": None}
