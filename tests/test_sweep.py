@@ -27,7 +27,7 @@ BASE = {
 GRID = {"fleet.seed": [0, 1], "run.horizon": [4, 6]}
 # columns that a rerun reproduces exactly (wall and solve times are measured, workers vary)
 EXACT = ["run", "key", "fleet.seed", "run.horizon", "status", "final_cost", "initial_cost",
-         "updates", "solver_failures", "iterations", "backend"]
+         "updates", "solver_failures", "iterations", "robots", "iterations_to_1pct", "backend"]
 
 
 @pytest.fixture(scope="module")
@@ -46,6 +46,33 @@ def test_grid_is_the_cartesian_product(serial):
         assert r.costs[-1] == t["final_cost"][i]
         assert r.metadata["spec"] == serial.specs[i].to_dict()
         assert r.metadata["horizon"] == t["run.horizon"][i]
+
+
+def test_settling_iteration():
+    assert sweep_module.settling_iteration([5.0, 3.0, 1.02, 0.995, 1.0]) == 3
+    assert sweep_module.settling_iteration([1.0, 2.0, 1.0]) == 2
+    assert sweep_module.settling_iteration([1.0]) == 0
+    assert sweep_module.settling_iteration([2.0, 1.05, 1.0], fraction=0.1) == 1
+
+
+def test_table_helpers_and_plots(serial):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = serial.table
+    best = float(t["final_cost"].min())
+    assert serial.fraction_within(best, rtol=0.0) == pytest.approx(1 / 4)
+    by = serial.fraction_within(best, rtol=0.0, by="run.horizon")
+    assert by.sum() == pytest.approx(0.5) and list(by.index) == [4, 6]
+    ax = serial.plot_distribution("final_cost", "run.horizon", reference=best, reference_label="x")
+    assert len(ax.collections) == 2 and [t.get_text() for t in ax.get_xticklabels()] == ["4", "6"]
+    ax2 = serial.plot_scaling("run.horizon", "wall_time_s")
+    assert ax2.get_xscale() == "log"
+    with pytest.raises(ValueError, match="no column 'nope'"):
+        serial.plot_distribution("nope", "run.horizon")
+    plt.close("all")
 
 
 def test_list_of_specs_tabulates_what_varies():

@@ -39,8 +39,9 @@ STATUS_PENDING = "pending"
 
 # table columns after the parameters
 RESULT_COLUMNS = ("status", "final_cost", "initial_cost", "updates", "solver_failures",
-                  "iterations", "wall_time_s", "solve_time_median_ms", "backend", "stop_reason",
-                  "worker", "error")
+                  "iterations", "robots", "iterations_to_1pct", "wall_time_s",
+                  "solve_time_median_ms", "solve_time_p95_ms", "solve_time_max_ms", "backend",
+                  "stop_reason", "worker", "error")
 
 _SWEEP_KEYS = ("base", "grid")
 
@@ -203,11 +204,37 @@ def execute(spec):
                     "run.backend)"
                 )
         result = run_spec.run(progress=False)
-        return {"ok": True, "summary": result.summary(), "result": result, "error": None,
+        summary = result.summary()
+        summary["iterations_to_1pct"] = settling_iteration(result.costs, 0.01)
+        return {"ok": True, "summary": summary, "result": result, "error": None,
                 "worker": worker, "wall_time_s": time.perf_counter() - t0}
     except Exception:  # noqa: BLE001 - a failing run is data: recorded, and the others go on
         return {"ok": False, "summary": None, "result": None, "error": traceback.format_exc(),
                 "worker": worker, "wall_time_s": time.perf_counter() - t0}
+
+
+def settling_iteration(costs, fraction=0.01):
+    """The first iterate k from which H stays within ``fraction`` of its final value.
+
+    Parameters
+    ----------
+    costs : (K+1,) array_like
+        H(p(k)) of a run.
+    fraction : float
+        Relative band around the final H (0.01: 1 %).
+
+    Returns
+    -------
+    int
+        k in 0..K (0 when H never leaves the band).
+    """
+    import numpy as np
+
+    h = np.asarray(costs, dtype=float)
+    if h.ndim != 1 or h.size == 0:
+        raise ValueError(f"costs must be a non-empty (K+1,) array, got shape {h.shape}")
+    outside = np.flatnonzero(np.abs(h - h[-1]) > fraction * abs(h[-1]))
+    return int(outside[-1] + 1) if outside.size else 0
 
 
 def _row(record):
@@ -219,8 +246,12 @@ def _row(record):
         "updates": s.get("updates"),
         "solver_failures": s.get("solver_failures"),
         "iterations": s.get("iterations"),
+        "robots": s.get("robots"),
+        "iterations_to_1pct": s.get("iterations_to_1pct"),
         "wall_time_s": s.get("wall_time_s", record.get("wall_time_s")),
         "solve_time_median_ms": s.get("solve_time_median_ms"),
+        "solve_time_p95_ms": s.get("solve_time_p95_ms"),
+        "solve_time_max_ms": s.get("solve_time_max_ms"),
         "backend": s.get("backend"),
         "stop_reason": s.get("stop_reason"),
         "worker": record.get("worker"),
@@ -287,7 +318,8 @@ class SweepResult:
         (hash of the canonical spec), the parameters (dotted spec keys),
         ``status`` ("done", "failed" or "pending"), ``final_cost``,
         ``initial_cost``, ``updates``, ``solver_failures``, ``iterations``,
-        ``wall_time_s``, ``solve_time_median_ms``, ``backend``,
+        ``robots``, ``iterations_to_1pct`` (:func:`settling_iteration`),
+        ``wall_time_s``, ``solve_time_median_ms`` / ``_p95_ms`` / ``_max_ms``, ``backend``,
         ``stop_reason``, ``worker`` and ``error`` (traceback of a failed run).
     specs : list of RunSpec
         The validated specs, in the order of the table.
@@ -339,6 +371,36 @@ class SweepResult:
         if self.out is None:
             raise ValueError(f"run {i}: result not kept (no out directory)")
         return mpcc.FleetResult.load(self.out / "runs" / f"{key}.npz")
+
+    def fraction_within(self, value, rtol=0.01, column="final_cost", by=None):
+        """Fraction of the finished runs whose ``column`` is within ``rtol`` of ``value``.
+
+        E.g. the fraction of starts reaching the global optimum,
+        ``fraction_within(1 / 24, by="run.horizon")``.
+
+        Returns
+        -------
+        float, or pandas.Series indexed by ``by``
+        """
+        done = self.table[self.table["status"] == STATUS_DONE]
+        hit = (done[column].astype(float) - value).abs() <= rtol * abs(value)
+        if by is None:
+            return float(hit.mean()) if len(hit) else float("nan")
+        return hit.groupby(done[by]).mean().rename(f"fraction within {rtol:g} of {value:.6g}")
+
+    def plot_distribution(self, column, by, ax=None, **kwargs):
+        """Box and strip plot of ``column`` per value of ``by``; see
+        :func:`mpcc.experiments.sweep_plots.plot_distribution`."""
+        from .sweep_plots import plot_distribution
+
+        return plot_distribution(self.table, column, by, ax=ax, **kwargs)
+
+    def plot_scaling(self, x, y, ax=None, **kwargs):
+        """``y`` against ``x`` with medians joined; see
+        :func:`mpcc.experiments.sweep_plots.plot_scaling`."""
+        from .sweep_plots import plot_scaling
+
+        return plot_scaling(self.table, x, y, ax=ax, **kwargs)
 
     @classmethod
     def load(cls, out):
