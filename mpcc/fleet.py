@@ -480,7 +480,7 @@ class _Agent:
 
 # options of simulate_mpcc itself (everything else goes to TrackingMPC)
 _FLEET_OPTIONS = ("parallel", "gate_tol", "robot_options", "callback", "record_predictions",
-                  "optimal_cost")
+                  "optimal_cost", "controller_factory")
 
 
 def _mpc_option_names():
@@ -570,6 +570,11 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             Store each robot's predicted horizon per iteration.
         ``optimal_cost`` : float
             Known optimum of H, stored for :meth:`FleetResult.summary`.
+        ``controller_factory`` : callable, optional
+            Called instead of :class:`mpcc.TrackingMPC` (same arguments) to
+            get each controller; :func:`mpcc.sweep`'s workers pass a cache so
+            that a controller is built once per process.  It must return a
+            controller equivalent to ``TrackingMPC(model, ...)``.
 
     Returns
     -------
@@ -655,12 +660,13 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         common["horizon"] = horizon
     if backend is not None:
         common["backend"] = backend
+    make_controller = fleet_opts.get("controller_factory") or TrackingMPC
     controllers, robot_controllers = {}, []
     for i, m in enumerate(models):
         ro = robot_options[i] or {}
         key = (id(m), _options_key(ro), group_of[i])
         if key not in controllers:
-            controllers[key] = TrackingMPC(robot_models[i], **{**common, **ro})
+            controllers[key] = make_controller(robot_models[i], **{**common, **ro})
         robot_controllers.append(controllers[key])
     ctrl0 = robot_controllers[0]
     N = int(getattr(ctrl0, "horizon", horizon if horizon is not None else 0))

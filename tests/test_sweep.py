@@ -280,3 +280,24 @@ def test_cli_sweep(tmp_path, capsys, serial):
         main(["sweep", str(path), "--out", str(out), "--scheduler", "serial", "--quiet"])
     assert exc.value.code == 2
     assert "fleet.sede: unknown key (did you mean 'fleet.seed'?)" in capsys.readouterr().err
+
+
+def test_controllers_are_built_once_per_process_and_change_nothing():
+    cache = sweep_module.ControllerCache()
+    spec = RunSpec.from_dict({**BASE, "fleet": {"model": "Bicycle", "robots": 2, "seed": 5}})
+    fresh = spec.run(progress=False)
+    first = spec.run(progress=False, controller_factory=cache.for_run())
+    again = spec.run(progress=False, controller_factory=cache.for_run())
+    assert cache.builds == 1 and cache.hits == 1
+    for r in (first, again):
+        assert np.array_equal(r.states, fresh.states) and np.array_equal(r.costs, fresh.costs)
+    # another horizon, another model parameter: other controllers
+    other = RunSpec.from_dict({**BASE, "run": {**BASE["run"], "horizon": 5}})
+    other.run(progress=False, controller_factory=cache.for_run())
+    slower = {**BASE, "fleet": {**BASE["fleet"], "model_options": {"v_max": 0.5}}}
+    RunSpec.from_dict(slower).run(progress=False, controller_factory=cache.for_run())
+    assert cache.builds == 3
+    # within one run, robots of two model objects ask twice: two controllers, never one shared
+    factory = cache.for_run()
+    m = spec.build().model.with_region(spec.build().region)
+    assert factory(m, horizon=4) is not factory(m, horizon=4)

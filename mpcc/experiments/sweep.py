@@ -33,6 +33,19 @@ import traceback
 
 from .spec import RunSpec, SpecError, _read_toml
 
+
+def _accepts_controller_factory():
+    """Whether this build's simulate_mpcc takes ``controller_factory``."""
+    import importlib
+    import inspect
+
+    import mpcc
+
+    module = importlib.import_module(mpcc.simulate_mpcc.__module__)
+    return "controller_factory" in set(inspect.signature(mpcc.simulate_mpcc).parameters) | \
+        set(getattr(module, "_FLEET_OPTIONS", ()))
+
+
 STATUS_DONE = "done"
 STATUS_FAILED = "failed"
 STATUS_PENDING = "pending"
@@ -176,6 +189,112 @@ def validate(specs, params=()):
 # ----------------------------------------------------------------------------
 # what runs on a worker
 # ----------------------------------------------------------------------------
+class ControllerCache:
+    """Controllers built once per process and reused by every run that needs the same one.
+
+    A controller is identified by its model (class, every array, the CasADi
+    functions' serialisation) and the options it is built with; the thread
+    that asks is part of the key, and within one run the n-th request for a
+    key gets its own controller, so no solver is ever shared by two threads.
+    The least recently used controllers beyond ``maxsize`` are dropped.
+    """
+
+    def __init__(self, maxsize=16):
+        import collections
+        import threading
+
+        self.maxsize = int(maxsize)
+        self._store = collections.OrderedDict()
+        self._lock = threading.Lock()
+        self.builds = 0
+        self.hits = 0
+
+    @staticmethod
+    def model_key(model):
+        """A hash of everything that defines a Model's controller."""
+        import hashlib
+
+        import casadi
+        import numpy as np
+
+        h = hashlib.sha256(type(model).__qualname__.encode())
+        for name, value in sorted(vars(model).items()):
+            if name.startswith("_"):
+                continue
+            h.update(name.encode())
+            if isinstance(value, np.ndarray):
+                h.update(str(value.dtype).encode() + str(value.shape).encode())
+                h.update(np.ascontiguousarray(value).tobytes())
+            elif isinstance(value, casadi.Function):
+                h.update(value.serialize().encode())
+            elif value is None or isinstance(value, (bool, int, float, str, tuple, list)):
+                h.update(repr(value).encode())
+            else:
+                return None  # something this cache cannot identify: never shared
+        h.update(repr(getattr(model, "mpc_norm_epsilon", None)).encode())
+        return h.hexdigest()
+
+    @staticmethod
+    def options_key(args, kwargs):
+        import dataclasses
+
+        def plain(v):
+            if dataclasses.is_dataclass(v) and not isinstance(v, type):
+                return {"__dataclass__": type(v).__qualname__, **{
+                    f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}}
+            if isinstance(v, dict):
+                return {str(k): plain(x) for k, x in v.items()}
+            if isinstance(v, (list, tuple)):
+                return [plain(x) for x in v]
+            if hasattr(v, "tolist"):
+                return v.tolist()
+            if v is None or isinstance(v, (bool, int, float, str)):
+                return v
+            raise TypeError(type(v).__name__)
+
+        try:
+            return json.dumps([plain(list(args)), plain(kwargs)], sort_keys=True)
+        except TypeError:
+            return None
+
+    def for_run(self, build=None):
+        """A ``controller_factory`` for one :func:`mpcc.simulate_mpcc` call."""
+        import threading
+
+        import mpcc
+
+        build = build or mpcc.TrackingMPC
+        counts = {}
+        thread = threading.get_ident()
+
+        def factory(model, *args, **kwargs):
+            mk, ok = self.model_key(model), self.options_key(args, kwargs)
+            if mk is None or ok is None:
+                self.builds += 1
+                return build(model, *args, **kwargs)
+            base = (thread, mk, ok)
+            n = counts[base] = counts.get(base, -1) + 1
+            key = (*base, n)
+            with self._lock:
+                if key in self._store:
+                    self._store.move_to_end(key)
+                    self.hits += 1
+                    return self._store[key]
+            controller = build(model, *args, **kwargs)
+            with self._lock:
+                self.builds += 1
+                self._store[key] = controller
+                while len(self._store) > self.maxsize:
+                    self._store.popitem(last=False)
+            return controller
+
+        return factory
+
+
+CONTROLLERS = ControllerCache()
+"""This process's controller cache (one per worker process)."""
+
+
 def _where_am_i():
     return f"{socket.gethostname()}:{os.getpid()}"
 
@@ -203,7 +322,10 @@ def execute(spec):
                     "(install a CasADi build with it on every worker, or choose another "
                     "run.backend)"
                 )
-        result = run_spec.run(progress=False)
+        extra = {}
+        if _accepts_controller_factory():
+            extra["controller_factory"] = CONTROLLERS.for_run()
+        result = run_spec.run(progress=False, **extra)
         summary = result.summary()
         summary["iterations_to_1pct"] = settling_iteration(result.costs, 0.01)
         return {"ok": True, "summary": summary, "result": result, "error": None,
