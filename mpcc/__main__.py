@@ -89,8 +89,10 @@ def write_run(out, result, wall, density=None, extra=None):
     """Write a run's files into ``out``: what ``reproduce``, ``run`` and ``plot`` write.
 
     ``summary.json`` (``optimal_cost`` only where the set-up knows it),
-    ``trajectory.npz``, ``result.npz`` (the full :class:`mpcc.FleetResult`) and
-    the paper's Figures 1-3; returns the summary dict.
+    ``trajectory.npz`` (the plain arrays of DESIGN.md, readable with
+    ``numpy.load`` alone), ``result.npz`` (the whole :class:`mpcc.FleetResult`
+    with its metadata, for :meth:`mpcc.FleetResult.load` and ``plot``) and the
+    paper's Figures 1-3; returns the summary dict.
     """
     import matplotlib
 
