@@ -217,8 +217,8 @@ def test_real_scheduler_survives_a_killed_worker(tmp_path, serial):
             monitor.wait_for_workers(2, timeout=60)
             pid_of = monitor.run(os.getpid)  # worker address -> its process id
             out = tmp_path / "study"
-            # eight runs: the grid twice over, with one more iteration (other keys)
-            grid = {"fleet.seed": [0, 1], "run.horizon": [4, 6], "run.iterations": [4, 5]}
+            # eight runs: the fixture's four, and four longer ones
+            grid = {"fleet.seed": [0, 1], "run.horizon": [4, 6], "run.iterations": [4, 12]}
             box = {}
             thread = threading.Thread(target=lambda: box.update(res=mpcc.sweep(
                 BASE, grid=grid, scheduler=address, out=out, progress=False)))
@@ -227,8 +227,10 @@ def test_real_scheduler_survives_a_killed_worker(tmp_path, serial):
             deadline = time.monotonic() + 60
             while victim is None and time.monotonic() < deadline:
                 processing = monitor.processing()
+                stored = {p.stem for p in (out / "runs").glob("*.npz")}
                 for addr, tasks in processing.items():
-                    if tasks and len(list((out / "runs").glob("*.npz"))) >= 1:
+                    # a worker holding a run not yet stored, once the study is under way
+                    if stored and {k.split("-")[2] for k in tasks} - stored:
                         victim, busy = addr, tasks
                         break
                 time.sleep(0.05)

@@ -549,7 +549,10 @@ def _start_cluster(n_workers):
     # every server of the cluster (scheduler, workers, their HTTP endpoints) on loopback only
     return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
                         host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                        worker_dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+                        worker_dashboard_address="127.0.0.1:0",
+                        # CRITICAL: workers log heartbeat errors while the cluster closes; a lost
+                        # worker is handled (its runs move, or are recorded as failed) all the same
+                        silence_logs=logging.CRITICAL)
 
 
 def sweep(runs, *, grid=None, scheduler=None, out=None, progress=True, retries=2,
