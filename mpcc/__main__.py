@@ -302,6 +302,8 @@ def main(argv=None):
             bench(args.out, benchmarks=args.benchmarks, quiet=args.quiet)
     except FileNotFoundError as exc:
         parser.exit(2, f"mpcc {args.command}: error: no such file: {exc.filename}\n")
+    except OSError as exc:  # e.g. no Dask scheduler at --scheduler
+        parser.exit(2, f"mpcc {args.command}: error: {exc}\n")
     except (ValueError, TypeError) as exc:
         parser.exit(2, f"mpcc {args.command}: error: {exc}\n")
     return 0

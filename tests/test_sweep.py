@@ -260,6 +260,14 @@ def test_real_scheduler_survives_a_killed_worker(tmp_path, serial):
         log.close()
 
 
+def test_unreachable_scheduler(tmp_path, capsys):
+    address = f"tcp://127.0.0.1:{_free_port()}"
+    with pytest.raises(OSError, match="cannot connect to the Dask scheduler"):
+        sweep_module._run_on_dask(["k"], {}, address, 0, None, None, timeout=1)
+    with pytest.raises(ValueError, match="scheduler must be None, 'serial' or an address"):
+        mpcc.sweep(BASE, scheduler="localhost:8786", progress=False)
+
+
 # -- the command line -----------------------------------------------------------------------
 def test_cli_sweep(tmp_path, capsys, serial):
     path = tmp_path / "sweep.toml"

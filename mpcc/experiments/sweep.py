@@ -674,7 +674,7 @@ def sweep(runs, *, grid=None, scheduler=None, out=None, progress=True, retries=2
     return SweepResult(table(), specs, out=out, results=results, skipped=skipped)
 
 
-def _run_on_dask(todo, spec_of, scheduler, retries, n_workers, finish):
+def _run_on_dask(todo, spec_of, scheduler, retries, n_workers, finish, timeout=30):
     from distributed import Client, as_completed
 
     cluster = client = None
@@ -687,7 +687,10 @@ def _run_on_dask(todo, spec_of, scheduler, retries, n_workers, finish):
             if not scheduler.startswith(("tcp://", "tls://", "inproc://", "ucx://")):
                 raise ValueError(f"scheduler must be None, 'serial' or an address such as "
                                  f"'tcp://127.0.0.1:8786', got {scheduler!r}")
-            client = Client(scheduler)
+            try:
+                client = Client(scheduler, timeout=timeout)
+            except OSError as exc:
+                raise OSError(f"cannot connect to the Dask scheduler {scheduler!r}: {exc}") from exc
         else:
             client = scheduler
         token = secrets.token_hex(4)  # this sweep's task names; a rerun never reuses stale ones
