@@ -1,1 +1,6 @@
-"""Experiments: the paper's Section 6 set-up, run specs (TOML) and sweeps on Dask."""
+"""Experiments built on the package: Section 6 of the paper (:mod:`.paper`), run specs
+(:mod:`.spec`, the TOML schema of ``python -m mpcc run``) and studies on Dask (:mod:`.sweep`)."""
+
+from .paper import PaperSetup, paper_setup, reproduce_paper
+
+__all__ = ["PaperSetup", "paper_setup", "reproduce_paper"]

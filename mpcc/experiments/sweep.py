@@ -229,6 +229,8 @@ class ControllerCache:
                 h.update(value.serialize().encode())
             elif value is None or isinstance(value, (bool, int, float, str, tuple, list)):
                 h.update(repr(value).encode())
+            elif isinstance(getattr(value, "vertices", None), np.ndarray):  # a region
+                h.update(np.ascontiguousarray(value.vertices, dtype=float).tobytes())
             else:
                 return None  # something this cache cannot identify: never shared
         h.update(repr(getattr(model, "mpc_norm_epsilon", None)).encode())
