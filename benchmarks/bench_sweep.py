@@ -7,7 +7,8 @@ process) and on a 2-worker ``LocalCluster`` (worker processes, one thread
 each), alternating from repeat to repeat so that load from other processes
 hits both.  Reported: the wall time of each sweep (median over the repeats),
 the speed-up serial / Dask (the cluster already running; and with its start-up
-counted once), whether both give bit-identical final costs, and the engine's
+and the workers' first imports counted once), whether both give bit-identical
+final costs, and the engine's
 overhead per run: what a sweep costs beyond the runs themselves (spec
 validation, building the model and controllers, shipping the spec and the
 result, writing the table), measured on zero-iteration runs.
@@ -65,10 +66,6 @@ def run(quick=False, repeats=2):
     -------
     dict
     """
-    from distributed import Client
-
-    from mpcc.experiments.sweep import _start_cluster
-
     runs, iterations = (4, 4) if quick else (16, 30)
     repeats = 1 if quick else repeats
     grid = {"fleet.seed": list(range(runs))}
@@ -77,12 +74,12 @@ def run(quick=False, repeats=2):
     load_before = os.getloadavg()
 
     mpcc.sweep(base_spec(2), scheduler="serial", progress=False)  # imports, caches
-    start_s, cluster = _timed(lambda: _start_cluster(WORKERS))
+    start_s, client = _timed(lambda: mpcc.local_cluster(WORKERS))
     serial_s, dask_s, identical = [], [], True
     try:
-        with Client(cluster) as client:
-            mpcc.sweep(base_spec(2), grid={"fleet.seed": [0, 1]}, scheduler=client,
-                       progress=False)  # the workers import mpcc and CasADi
+        with client:
+            warm_s, _ = _timed(lambda: mpcc.sweep(  # the workers import mpcc and CasADi
+                base_spec(2), grid={"fleet.seed": [0, 1]}, scheduler=client, progress=False))
             for r in range(repeats):
                 order = ("serial", "dask") if r % 2 == 0 else ("dask", "serial")
                 tables = {}
@@ -101,7 +98,7 @@ def run(quick=False, repeats=2):
         zero_serial_s, zres = _timed(lambda: mpcc.sweep(zero, grid=zgrid, scheduler="serial",
                                                         progress=False))
     finally:
-        cluster.close()
+        client.close()
     serial_med, dask_med = float(np.median(serial_s)), float(np.median(dask_s))
     speedup = serial_med / dask_med
     out = {
@@ -111,7 +108,8 @@ def run(quick=False, repeats=2):
         "serial_median_s": serial_med, "dask_median_s": dask_med,
         "speedup": speedup,
         "cluster_start_s": start_s,
-        "speedup_with_start": serial_med / (dask_med + start_s),
+        "first_sweep_s": warm_s,
+        "speedup_with_start": serial_med / (dask_med + start_s + warm_s),
         "bit_identical_final_costs": identical,
         "serial_sum_of_run_walls_s": run_wall,
         "serial_overhead_per_run_ms": 1e3 * (serial_med - run_wall) / runs,

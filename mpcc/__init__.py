@@ -72,6 +72,7 @@ _EXPORTS = {
     "SpecError": "experiments.spec",
     "sweep": "experiments.sweep",
     "SweepResult": "experiments.sweep",
+    "local_cluster": "experiments.sweep",
     # plots and panels
     "plot_partition": "viz.coverage",
     "plot_cost": "viz.coverage",

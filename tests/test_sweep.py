@@ -260,6 +260,19 @@ def test_real_scheduler_survives_a_killed_worker(tmp_path, serial):
         log.close()
 
 
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="n_workers must be an integer >= 1"):
+        mpcc.local_cluster(0)
+    with pytest.raises(TypeError, match="n_workers must be an integer >= 1"):
+        mpcc.sweep(BASE, n_workers=1.5, progress=False)
+    with pytest.raises(ValueError, match="retries must be an integer >= 0"):
+        mpcc.sweep(BASE, retries=-1, progress=False)
+    with pytest.raises(TypeError, match="scheduler must be None"):
+        mpcc.sweep(BASE, scheduler=8786, progress=False)
+    with pytest.raises(TypeError, match="runs must be a list of specs"):
+        mpcc.sweep(42, progress=False)
+
+
 def test_unreachable_scheduler(tmp_path, capsys):
     address = f"tcp://127.0.0.1:{_free_port()}"
     with pytest.raises(OSError, match="cannot connect to the Dask scheduler"):

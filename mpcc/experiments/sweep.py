@@ -544,17 +544,52 @@ def _default_workers():
         return os.cpu_count() or 1
 
 
+def _check_count(value, name, minimum):
+    if isinstance(value, bool) or not isinstance(value, int):
+        raise TypeError(f"{name} must be an integer >= {minimum}, got {type(value).__name__}")
+    if value < minimum:
+        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+
+
+def _cluster_options(n_workers):
+    # every server of the cluster (scheduler, workers, their HTTP endpoints) on loopback only
+    return {"n_workers": n_workers, "threads_per_worker": 1, "processes": True,
+            "host": "127.0.0.1", "dashboard_address": "127.0.0.1:0",
+            "worker_dashboard_address": "127.0.0.1:0",
+            # CRITICAL: workers log heartbeat errors while the cluster closes; a lost
+            # worker is handled (its runs move, or are recorded as failed) all the same
+            "silence_logs": logging.CRITICAL}
+
+
 def _start_cluster(n_workers):
     """A LocalCluster on 127.0.0.1: worker processes, one thread each."""
     from distributed import LocalCluster
 
-    # every server of the cluster (scheduler, workers, their HTTP endpoints) on loopback only
-    return LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True,
-                        host="127.0.0.1", dashboard_address="127.0.0.1:0",
-                        worker_dashboard_address="127.0.0.1:0",
-                        # CRITICAL: workers log heartbeat errors while the cluster closes; a lost
-                        # worker is handled (its runs move, or are recorded as failed) all the same
-                        silence_logs=logging.CRITICAL)
+    return LocalCluster(**_cluster_options(n_workers))
+
+
+def local_cluster(n_workers=None):
+    """A Dask client of a new LocalCluster, to share between several sweeps.
+
+    Worker processes with one thread each, everything on 127.0.0.1; closing
+    the client (``client.close()``, or leaving a ``with`` block) stops the
+    cluster.  Pass it as ``sweep(..., scheduler=client)``: the workers start
+    (and import mpcc and CasADi) once, not once per sweep.
+
+    Parameters
+    ----------
+    n_workers : int, optional
+        Worker processes (default: the cores available).
+
+    Returns
+    -------
+    distributed.Client
+    """
+    from distributed import Client
+
+    if n_workers is not None:
+        _check_count(n_workers, "n_workers", 1)
+    return Client(**_cluster_options(n_workers or _default_workers()))
 
 
 def sweep(runs, *, grid=None, scheduler=None, out=None, progress=True, retries=2,
@@ -605,11 +640,9 @@ def sweep(runs, *, grid=None, scheduler=None, out=None, progress=True, retries=2
             not hasattr(scheduler, "submit"):
         raise TypeError(f"scheduler must be None, 'serial', an address or a Client, got "
                         f"{type(scheduler).__name__}")
-    if isinstance(retries, bool) or not isinstance(retries, int) or retries < 0:
-        raise ValueError(f"retries must be an integer >= 0, got {retries!r}")
-    if n_workers is not None and (isinstance(n_workers, bool) or not isinstance(n_workers, int)
-                                  or n_workers < 1):
-        raise ValueError(f"n_workers must be an integer >= 1, got {n_workers!r}")
+    _check_count(retries, "retries", 0)
+    if n_workers is not None:
+        _check_count(n_workers, "n_workers", 1)
     raw, params = expand(runs, grid)
     specs = validate(raw, params)
     keys = [s.key() for s in specs]
