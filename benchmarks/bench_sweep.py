@@ -52,6 +52,11 @@ def _timed(fn):
     return time.perf_counter() - t0, out
 
 
+def _cpu(client):
+    """CPU seconds used so far by all the client's workers."""
+    return sum(client.run(time.process_time).values())
+
+
 def run(quick=False, repeats=2):
     """Every figure of the sweep benchmark, with the machine and the date.
 
@@ -75,7 +80,8 @@ def run(quick=False, repeats=2):
 
     mpcc.sweep(base_spec(2), scheduler="serial", progress=False)  # imports, caches
     start_s, client = _timed(lambda: mpcc.local_cluster(WORKERS))
-    serial_s, dask_s, identical = [], [], True
+    identical = True
+    figures = {w: {"wall_s": [], "cpu_s": [], "sum_of_run_walls_s": []} for w in ("serial", "dask")}
     try:
         with client:
             warm_s, _ = _timed(lambda: mpcc.sweep(  # the workers import mpcc and CasADi
@@ -85,13 +91,18 @@ def run(quick=False, repeats=2):
                 tables = {}
                 for which in order:
                     sched = "serial" if which == "serial" else client
+                    cpu0 = _cpu(client) if which == "dask" else time.process_time()
                     wall, res = _timed(lambda s=sched: mpcc.sweep(spec, grid=grid, scheduler=s,
                                                                   progress=False))
-                    (serial_s if which == "serial" else dask_s).append(wall)
+                    cpu = (_cpu(client) - cpu0) if which == "dask" else \
+                        time.process_time() - cpu0
+                    walls = float(res.table["wall_time_s"].sum())
+                    figures[which]["wall_s"].append(wall)
+                    figures[which]["cpu_s"].append(cpu)
+                    figures[which]["sum_of_run_walls_s"].append(walls)
                     tables[which] = res.table
                 identical &= bool(np.array_equal(tables["serial"]["final_cost"].to_numpy(),
                                                  tables["dask"]["final_cost"].to_numpy()))
-                run_wall = float(tables["serial"]["wall_time_s"].sum())
             zgrid = {"fleet.seed": list(range(runs))}
             zero_dask_s, _ = _timed(lambda: mpcc.sweep(zero, grid=zgrid, scheduler=client,
                                                        progress=False))
@@ -99,20 +110,24 @@ def run(quick=False, repeats=2):
                                                         progress=False))
     finally:
         client.close()
-    serial_med, dask_med = float(np.median(serial_s)), float(np.median(dask_s))
+    serial_med = float(np.median(figures["serial"]["wall_s"]))
+    dask_med = float(np.median(figures["dask"]["wall_s"]))
     speedup = serial_med / dask_med
+    for f in figures.values():
+        f["cpu_over_wall"] = [c / w for c, w in zip(f["cpu_s"], f["wall_s"])]
+    overhead = [w - r for w, r in zip(figures["serial"]["wall_s"],
+                                      figures["serial"]["sum_of_run_walls_s"])]
     out = {
         "runs": runs, "iterations": iterations, "workers": WORKERS, "repeats": repeats,
         "quick": quick,
-        "serial_s": serial_s, "dask_s": dask_s,
+        "serial": figures["serial"], "dask": figures["dask"],
         "serial_median_s": serial_med, "dask_median_s": dask_med,
         "speedup": speedup,
         "cluster_start_s": start_s,
         "first_sweep_s": warm_s,
         "speedup_with_start": serial_med / (dask_med + start_s + warm_s),
         "bit_identical_final_costs": identical,
-        "serial_sum_of_run_walls_s": run_wall,
-        "serial_overhead_per_run_ms": 1e3 * (serial_med - run_wall) / runs,
+        "serial_overhead_per_run_ms": 1e3 * float(np.median(overhead)) / runs,
         "zero_iteration_serial_per_run_ms": 1e3 * zero_serial_s / runs,
         "zero_iteration_dask_per_run_ms": 1e3 * zero_dask_s / runs,
         "zero_iteration_run_wall_ms": 1e3 * float(zres.table["wall_time_s"].median()),
