@@ -139,10 +139,14 @@ def run(quick=False, repeats=2):
     out["targets"] = {
         "sweep_speedup": {"measured": speedup, "target": TARGET_SPEEDUP,
                           "baseline": f"serial loop, {runs} runs, same repeat",
+                          "baseline_median_s": serial_med, "dask_median_s": dask_med,
+                          "load_average": load_before[0],
                           "workers": WORKERS, "met": bool(not quick and speedup >= TARGET_SPEEDUP),
                           "bit_identical": identical},
         "sweep_overhead_per_run_ms": {"measured": out["zero_iteration_dask_per_run_ms"],
-                                      "serial": out["zero_iteration_serial_per_run_ms"],
+                                      "target": "small against a run (~1 s for 100 iterations)",
+                                      "baseline": "serial loop, the same zero-iteration runs",
+                                      "baseline_median_ms": out["zero_iteration_serial_per_run_ms"],
                                       "note": "zero-iteration runs: spec, model and controller "
                                               "build, transport, table"},
     }

@@ -229,3 +229,13 @@ def test_cli_missing_files_exit_2(tmp_path, capsys):
             main(argv)
         assert exc.value.code == 2
         assert "no such file" in capsys.readouterr().err
+
+
+def test_wrong_types_are_type_and_value_errors():
+    for change in ({"fleet": {"model": "Bicycle", "robots": "four", "seed": 0}},
+                   {"run": {"horizon": "10"}}, {"region": "square"},
+                   {"fleet": {"model": "Bicycle", "positions": "here"}}):
+        with pytest.raises(TypeError):
+            mpcc.RunSpec.from_dict(spec_with(**change))
+        with pytest.raises(ValueError):
+            mpcc.RunSpec.from_dict(spec_with(**change))

@@ -62,6 +62,10 @@ class SpecError(ValueError):
     """A malformed run spec; the message names the key (and the run, in sweeps)."""
 
 
+class SpecTypeError(SpecError, TypeError):
+    """A spec value of the wrong type (a ``TypeError`` and a ``ValueError``)."""
+
+
 def _where(key, run=None):
     return f"{key}" if run is None else f"run {run}: {key}"
 
@@ -79,6 +83,7 @@ def _unknown(keys, accepted, table, run=None):
 
 def _number(value, key, run, minimum=None, integer=False, strict=False):
     ok = isinstance(value, numbers.Real) and not isinstance(value, bool)
+    error = SpecError if ok else SpecTypeError
     if integer:
         ok = ok and float(value).is_integer()
     if ok:
@@ -89,7 +94,7 @@ def _number(value, key, run, minimum=None, integer=False, strict=False):
         what = "an integer" if integer else "a finite number"
         if minimum is not None:
             what += f" {'>' if strict else '>='} {minimum}"
-        raise SpecError(f"{_where(key, run)}: must be {what}, got {value!r}")
+        raise error(f"{_where(key, run)}: must be {what}, got {value!r}")
     return int(value) if integer else float(value)
 
 
@@ -98,7 +103,7 @@ def _array(value, key, run, shape):
     try:
         a = np.array(value, dtype=float)
     except (TypeError, ValueError):
-        raise SpecError(f"{_where(key, run)}: must be a numeric array, got {value!r}") from None
+        raise SpecTypeError(f"{_where(key, run)}: must be a numeric array, got {value!r}") from None
     if a.ndim != len(shape) or any(s is not None and s != n for s, n in zip(shape, a.shape)) \
             or 0 in a.shape:
         dims = ", ".join("n" if s is None else str(s) for s in shape)
@@ -120,7 +125,7 @@ def _plain(value, key, run):
         return value.item()
     if value is None or isinstance(value, (bool, int, float, str)):
         return value
-    raise SpecError(f"{_where(key, run)}: must be plain data (numbers, strings, lists, tables), "
+    raise SpecTypeError(f"{_where(key, run)}: must be plain data (numbers, strings, lists, tables), "
                     f"got {type(value).__name__}")
 
 
@@ -185,7 +190,7 @@ def _uses_mpc_options():
 # ----------------------------------------------------------------------------
 def _check_region(table, run):
     if not isinstance(table, dict):
-        raise SpecError(f"{_where('region', run)}: must be a table")
+        raise SpecTypeError(f"{_where('region', run)}: must be a table")
     _unknown(table, REGION_KEYS, "region", run)
     given = [k for k in REGION_KEYS if k in table]
     if len(given) != 1:
@@ -225,7 +230,7 @@ def _check_density(table, run):
     if table is None:
         return None
     if not isinstance(table, dict):
-        raise SpecError(f"{_where('density', run)}: must be a table")
+        raise SpecTypeError(f"{_where('density', run)}: must be a table")
     kind = table.get("kind", "uniform")
     if kind not in DENSITY_KINDS:
         close = difflib.get_close_matches(str(kind), list(DENSITY_KINDS), n=1)
@@ -249,7 +254,7 @@ def _check_density(table, run):
 
 def _check_fleet(table, run):
     if not isinstance(table, dict):
-        raise SpecError(f"{_where('fleet', run)}: must be a table")
+        raise SpecTypeError(f"{_where('fleet', run)}: must be a table")
     _unknown(table, FLEET_KEYS, "fleet", run)
     if "model" not in table:
         raise SpecError(f"{_where('fleet.model', run)}: missing (a shipped model "
@@ -290,7 +295,7 @@ def _check_run(table, run):
     if table is None:
         table = {}
     if not isinstance(table, dict):
-        raise SpecError(f"{_where('run', run)}: must be a table")
+        raise SpecTypeError(f"{_where('run', run)}: must be a table")
     accepted = set(run_keys())
     for key in table:
         if key not in accepted and key in _RUN_DOCUMENTED:
@@ -321,7 +326,7 @@ def _normalise(d, run=None):
     if isinstance(d, RunSpec):
         return d.to_dict()
     if not isinstance(d, dict):
-        raise SpecError(f"{_where('spec', run)}: must be a dict (or RunSpec), got "
+        raise SpecTypeError(f"{_where('spec', run)}: must be a dict (or RunSpec), got "
                         f"{type(d).__name__}")
     _unknown(d, SECTIONS, "", run)
     for key in ("region", "fleet"):

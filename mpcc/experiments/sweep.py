@@ -435,6 +435,19 @@ class _Store:
 class SweepResult:
     """The outcome of :func:`sweep`: a table with one row per run and each run's result.
 
+    Parameters
+    ----------
+    table : pandas.DataFrame
+        The table (see Attributes).
+    specs : list of RunSpec
+        The runs, in the order of the table.
+    out : str or os.PathLike, optional
+        The directory the sweep wrote (``result`` loads from there).
+    results : dict of str -> FleetResult, optional
+        Results kept in memory, by run key (when there is no ``out``).
+    skipped : int
+        Runs found finished in ``out``.
+
     Attributes
     ----------
     table : pandas.DataFrame
@@ -545,10 +558,9 @@ def _default_workers():
 
 
 def _check_count(value, name, minimum):
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise TypeError(f"{name} must be an integer >= {minimum}, got {type(value).__name__}")
-    if value < minimum:
-        raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
+    from .._validate import check_int
+
+    return check_int(value, name, minimum)
 
 
 def _cluster_options(n_workers):
