@@ -160,6 +160,7 @@ def test_run_equals_simulate_mpcc():
     ({"density": {"kind": "gaussian_mixture", "means": [[0, 0]]}}, "density.covariances: missing"),
     ({"run": {"iterations": -1}}, "run.iterations: must be an integer >= 0"),
     ({"run": {"backend": "fast"}}, "run.backend: must be one of"),
+    ({"run": {"target_cost": "cubic"}}, "run.target_cost: target_cost must be one of"),
     ({"run": {"solver_options": {"x": object()}}}, "run.solver_options.x: must be plain data"),
     ({"fleets": {}}, "fleets: unknown key (did you mean 'fleet'?)"),
 ])

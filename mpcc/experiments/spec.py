@@ -590,8 +590,9 @@ class RunSpec:
                 try:
                     options["mpc_options"] = mpcc.MPCOptions(**mpc)
                 except (TypeError, ValueError) as exc:
-                    raise SpecError(f"{_where('run', run)}: MPC options {sorted(mpc)}: "
-                                    f"{exc}") from None
+                    bad = [k for k in sorted(mpc) if not _valid_option(mpcc.MPCOptions, k, mpc[k])]
+                    key = f"run.{bad[0]}" if len(bad) == 1 else "run"
+                    raise SpecError(f"{_where(key, run)}: {exc}") from None
         return Setup(model=model, x0=x0, region=region, density=density,
                      iterations=self.run_options.get("iterations", 100), options=options)
 
@@ -609,6 +610,14 @@ class RunSpec:
                                     **{**setup.options, **extra})
         result.metadata["spec"] = self.to_dict()
         return result
+
+
+def _valid_option(options, key, value):
+    try:
+        options(**{key: value})
+    except (TypeError, ValueError):
+        return False
+    return True
 
 
 def _simulate():
