@@ -65,7 +65,7 @@ class Agent:
         return sol, x_next
 
 
-def build_controllers(models, robot_models, options, groups):
+def build_controllers(models, robot_models, options, groups, factory=None):
     """One TrackingMPC per (model object, per-robot options, worker group).
 
     Parameters
@@ -79,6 +79,9 @@ def build_controllers(models, robot_models, options, groups):
     groups : list of list of int
         Robots per worker thread: one CasADi solver must not be called from two
         threads at once, so each group gets its own controllers.
+    factory : callable, optional
+        Called as ``factory(model, options)`` instead of ``TrackingMPC`` (a
+        cache of controllers built once per process, see :func:`mpcc.sweep`).
 
     Returns
     -------
@@ -91,7 +94,7 @@ def build_controllers(models, robot_models, options, groups):
     for i, m in enumerate(models):
         key = (id(m), json.dumps(jsonable(options[i].to_dict()), sort_keys=True), group_of[i])
         if key not in built:
-            built[key] = TrackingMPC(robot_models[i], options[i])
+            built[key] = (factory or TrackingMPC)(robot_models[i], options[i])
         out.append(built[key])
     return out
 

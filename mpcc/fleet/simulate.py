@@ -156,7 +156,8 @@ def _threads(parallel, M):
 def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None, backend=None, *,
                   mpc_options=None, robot_options=None, gate_tol=None, callback=None,
                   record_predictions=True, optimal_cost=None, parallel=None, progress=True,
-                  checkpoint=None, checkpoint_every=10, seed=None, **options):
+                  checkpoint=None, checkpoint_every=10, seed=None, controller_factory=None,
+                  **options):
     """Run Algorithm 1 (model predictive coverage control) for a fleet.
 
     Parameters
@@ -213,6 +214,12 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     seed : int, optional
         Recorded in the metadata only (Algorithm 1 draws nothing at random; the
         argument lets callers that sampled x0 keep their seed with the result).
+    controller_factory : callable, optional
+        Called as ``controller_factory(model, options)`` instead of
+        ``TrackingMPC(model, options)`` to get each controller;
+        :func:`mpcc.sweep`'s workers pass a cache so that a controller is built
+        once per process.  It must return a controller equivalent to
+        ``TrackingMPC(model, options)`` and never one another thread uses.
     **options
         Fields of :class:`mpcc.MPCOptions` (``Q``, ``R``, ``target_weight``,
         ``norm_epsilon``, ``solver_options``, ...), the older spelling of
@@ -237,7 +244,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         raise ArgumentTypeError("callback must be callable(k, result)")
     M, K = len(setup.x0), setup.iterations
     groups = [g.tolist() for g in np.array_split(np.arange(M), _threads(parallel, M))]
-    controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups)
+    controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups,
+                                    factory=controller_factory)
     opts0 = setup.options[0]
     md = {
         "algorithm": "Algorithm 1 (Carron & Zeilinger 2020)",
