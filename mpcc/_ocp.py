@@ -130,6 +130,14 @@ class _Builder:
             self.ubg.append(np.array(keep_ub))
             self.eq += [False] * len(keep)
 
+    def general(self, expr):
+        """Impose ``expr <= 0`` as general rows (expr may depend on parameters)."""
+        expr = ca.vec(expr)
+        self.g.append(expr)
+        self.lbg.append(np.full(expr.numel(), -np.inf))
+        self.ubg.append(np.zeros(expr.numel()))
+        self.eq += [False] * expr.numel()
+
     def rows(self):
         return len(self.eq)  # one flag per constraint row, kept in step with g
 
@@ -160,13 +168,19 @@ def ellipsoid_tightening(A, P, alpha, K=None):
 
 
 def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
-                    ingredients=None, norm_epsilon=1e-5, margin=1e-7):
+                    ingredients=None, norm_epsilon=1e-5, margin=1e-7, cell_rows=0):
     """Transcribe problem (4)-(5) for ``model``; see the module docstring.
 
     Every constraint is imposed with a back-off ``margin``: interior-point solvers
     relax bounds by ~1e-8 and meet the dynamics to ~1e-10, and the back-off keeps the
     applied trajectory (recomputed exactly with ``model.step``) inside the true
     constraints instead of on the wrong side of them by round-off.
+
+    ``cell_rows > 0`` adds a position cell ``{q : A q <= b}`` with ``cell_rows``
+    rows as *parameters* (``p = [x0, r, vec(A) row-major, b]``, unused rows padded
+    as ``0 q <= 1``), imposed as general rows on ``C x_l`` at the stages that
+    carry state constraints and on ``r_bar`` (tightened by the terminal
+    ellipsoid's support, so the whole terminal set lies in the cell).
     """
     N, nx, nu = horizon, model.nx, model.nu
     B = _Builder()
@@ -175,6 +189,9 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     wsym, xb_e, ub_e, rb_e, ss_res = _steady_map(model)
     nw = wsym.numel()
     steady = ca.Function("steady", [wsym], [xb_e, ub_e, rb_e], ["w"], ["x_bar", "u_bar", "r_bar"])
+    cell_A = ca.SX.sym("cell_A", cell_rows, 2) if cell_rows else None
+    cell_b = ca.SX.sym("cell_b", cell_rows) if cell_rows else None
+    C_pos = ca.DM(np.asarray(model.C, dtype=float)[:2])
 
     if terminal == "ellipsoid":
         P = np.asarray(ingredients.P, dtype=float)
@@ -209,6 +226,12 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
                 B.upper(model.A_x @ xb, bx - tight_x, [wk], [iw], "steady-state x_bar in X")
             if model.A_u.shape[0]:
                 B.upper(model.A_u @ ub, bu - tight_u, [wk], [iw], "steady-state u_bar in U")
+            if cell_rows:                                       # r_bar (and its terminal set) in the cell
+                tight_c = 0
+                if terminal == "ellipsoid":
+                    M = C_pos @ ca.DM(np.linalg.inv(P)) @ C_pos.T
+                    tight_c = ca.sqrt(alpha * ca.sum2(ca.mtimes(cell_A, M) * cell_A))
+                B.general(ca.mtimes(cell_A, ca.mtimes(C_pos, xb)) - cell_b + tight_c + margin)
             if model.steady_function is not None and model.n_steady:
                 B._bound(iw[model.p:], lo=model.steady_lower + margin, hi=model.steady_upper - margin)
             if ss_res is not None:                              # (4h), implicit form only
@@ -221,6 +244,8 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
         elif k < N or terminal == "none":
             if model.A_x.shape[0]:                              # (4e), state part
                 B.upper(model.A_x @ xk, bx, [xk], [ix], f"state constraint at stage {k}")
+            if cell_rows:                                       # the position in the cell
+                B.general(ca.mtimes(cell_A, ca.mtimes(C_pos, xk)) - cell_b + margin)
         if k < N:
             uk, iu = B.var(f"u{k}", nu)
             us.append(uk), idx_u.append(iu)
@@ -247,7 +272,8 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
                 "admissible steady state; use a smaller alpha)" if terminal == "ellipsoid" else "")
         raise ValueError(f"no admissible steady state: bounds on {what} (index {j}) are empty, "
                          f"{lbx[j]:.6g} > {ubx[j]:.6g}{hint}")
-    nlp = {"x": ca.vertcat(*B.z), "p": ca.vertcat(x0p, rp), "f": cost,
+    params = [x0p, rp] + ([ca.vec(cell_A.T), cell_b] if cell_rows else [])
+    nlp = {"x": ca.vertcat(*B.z), "p": ca.vertcat(*params), "f": cost,
            "g": ca.vertcat(*B.g) if B.g else ca.SX(0, 1)}
     return StageOCP(nlp=nlp, lbx=lbx, ubx=ubx,
                     lbg=np.concatenate(B.lbg), ubg=np.concatenate(B.ubg), equality=B.eq,

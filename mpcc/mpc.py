@@ -209,6 +209,12 @@ class TrackingMPC:
         fleets that must not hang in a child process with a timeout (as
         ``benchmarks/bench_fleet.py`` does): the threshold moves the failure, it
         does not bound fatrop's loop.
+    cell_rows : int, optional
+        When > 0, :meth:`solve` takes a position cell ``cell = (A, b)`` of at most
+        this many half-planes ``A q <= b`` (a buffered Voronoi cell), passed as
+        parameters of the built problem (never rebuilt) and imposed on every
+        predicted position that carries state constraints and on r_bar (with the
+        terminal set).  Default 0: no cell, today's problem exactly.
     max_solver_iterations : int, optional
         Iteration cap of every solver call (default 300); small values inject faults.
     solver_options : dict, optional
@@ -242,7 +248,7 @@ class TrackingMPC:
     def __init__(self, model, horizon=20, Q=None, R=None, target_weight=100.0,
                  target_cost="norm", terminal="steady-state", ingredients=None,
                  backend="ipopt", max_solver_iterations=None, solver_options=None,
-                 norm_epsilon=None):
+                 norm_epsilon=None, cell_rows=0):
         if not isinstance(model, Model):
             raise ValueError(f"model must be an mpcc.Model, got {type(model).__name__}")
         if isinstance(horizon, bool) or not isinstance(horizon, (int, np.integer)) or horizon < 1:
@@ -270,6 +276,9 @@ class TrackingMPC:
             max_solver_iterations = int(max_solver_iterations)
         if solver_options is not None and not isinstance(solver_options, dict):
             raise ValueError("solver_options must be a dict")
+        if isinstance(cell_rows, bool) or not isinstance(cell_rows, (int, np.integer)) or cell_rows < 0:
+            raise ValueError(f"cell_rows must be an integer >= 0, got {cell_rows!r}")
+        self.cell_rows = int(cell_rows)
         nx, nu = model.nx, model.nu
         if Q is None:
             Q = 0.01 * np.eye(nx) + (10.0 - 0.01) * model.C.T @ model.C
@@ -302,7 +311,7 @@ class TrackingMPC:
         self.max_solver_iterations = max_solver_iterations
         self.solver_options = dict(solver_options or {})
         self.ocp = build_stage_ocp(model, self.horizon, self.Q, self.R, target_weight, target_cost,
-                                   terminal, ingredients, norm_epsilon)
+                                   terminal, ingredients, norm_epsilon, cell_rows=self.cell_rows)
         self._perm_g, self._perm_x = self._dual_shift_maps()
         self._cost_fn = ca.Function("J", [self.ocp.nlp["x"], self.ocp.nlp["p"]], [self.ocp.nlp["f"]])
         # Only the chosen backend is built now.  IPOPT, the rescue of a failed fatrop
@@ -461,7 +470,7 @@ class TrackingMPC:
             raise ValueError(f"reference has non-finite entries: {reference}")
         return x0, reference
 
-    def solve(self, x0, reference, warm_start=None):
+    def solve(self, x0, reference, warm_start=None, cell=None):
         """Solve problem (4) for state ``x0`` and reference ``reference``.
 
         Parameters
@@ -473,6 +482,9 @@ class TrackingMPC:
         warm_start : MPCSolution, optional
             The previous solution for this robot; it is shifted one step and used
             as the initial point, and it is the fallback plan if this solve fails.
+        cell : tuple (A (n, 2), b (n,)), optional
+            Only with ``cell_rows >= n``: the predicted positions must satisfy
+            ``A q <= b`` (rows padded with ``0 q <= 1``).  None: no cell.
 
         Notes
         -----
@@ -499,7 +511,7 @@ class TrackingMPC:
                                        or warm_start.w is None or warm_start.w.shape != (self.ocp.nw,)):
             raise ValueError("warm_start comes from a TrackingMPC with another model or horizon")
         z0, lam_g, lam_x = self._initial_guess(x0, warm_start)
-        p = np.concatenate([x0, reference])
+        p = np.concatenate([x0, reference, self._cell_parameters(cell)])
         best, statuses, total_time, total_iter = None, [], 0.0, 0
         sol, status, total_time, total_iter = self._attempt(z0, lam_g, lam_x, p, x0, reference)
         statuses.append(status)
@@ -528,7 +540,25 @@ class TrackingMPC:
             best.solve_time, best.iterations = total_time, total_iter
             return best
         # the status is the word of the main (warm-started) solve; retries only add time
-        return self._fallback(x0, reference, warm_start, statuses[0], total_time, total_iter)
+        return self._fallback(x0, reference, warm_start, statuses[0], total_time, total_iter, p)
+
+    def _cell_parameters(self, cell):
+        """vec(A) row-major and b of the cell, padded to ``cell_rows`` rows."""
+        n = self.cell_rows
+        if cell is None:
+            return np.concatenate([np.zeros(2 * n), np.ones(n)])
+        if n == 0:
+            raise ValueError("cell needs a TrackingMPC built with cell_rows > 0")
+        A, b = (np.asarray(a, dtype=float) for a in cell)
+        if A.ndim != 2 or A.shape[1] != 2 or b.shape != (A.shape[0],):
+            raise ValueError(f"cell must be (A (n, 2), b (n,)), got shapes {A.shape} and {b.shape}")
+        if A.shape[0] > n:
+            raise ValueError(f"cell has {A.shape[0]} half-planes, the MPC was built for cell_rows={n}")
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
+            raise ValueError("cell has non-finite entries")
+        Ap, bp = np.zeros((n, 2)), np.ones(n)
+        Ap[:len(b)], bp[:len(b)] = A, b
+        return np.concatenate([Ap.ravel(), bp])
 
     def _attempt(self, z_init, lam_g, lam_x, p, x0, reference):
         """One solve, with IPOPT rescuing a failed fatrop solve; (solution or None, status, time, iters)."""
@@ -615,7 +645,7 @@ class TrackingMPC:
             return f"infeasible_point(max residual {viol:.2g})"
         return None
 
-    def _fallback(self, x0, reference, warm_start, status, solve_time, iterations):
+    def _fallback(self, x0, reference, warm_start, status, solve_time, iterations, p=None):
         m = self.model
         if warm_start is not None:
             _, us, w = self._shift(warm_start)
@@ -626,7 +656,9 @@ class TrackingMPC:
         xs = m.simulate(x0, us)
         z = np.zeros(self.ocp.nlp["x"].numel())
         z[self.ocp.idx_x], z[self.ocp.idx_u], z[self.ocp.idx_w] = xs, us, w
-        cost = float(self._cost_fn(z, np.concatenate([x0, reference])))
+        if p is None:
+            p = np.concatenate([x0, reference, self._cell_parameters(None)])
+        cost = float(self._cost_fn(z, p))
         return MPCSolution(u0=us[0].copy(), x_pred=xs, u_pred=us, x_bar=xb, u_bar=ub, r_bar=rb,
                            cost=cost, success=False, status=status, solve_time=solve_time,
                            iterations=iterations, fallback=True, w=w, x0=x0, reference=reference)
