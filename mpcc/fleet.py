@@ -172,6 +172,13 @@ class FleetResult:
         """M, the number of robots."""
         return int(self.states.shape[1])
 
+    @property
+    def min_separation(self):
+        """(K+1,) ndarray: the minimum pairwise distance of the robots at every iterate (inf if M = 1)."""
+        from .fleet.safety import min_separations
+
+        return min_separations(self.positions)
+
     def region_polygon(self):
         """The region as a :class:`mpcc.ConvexPolygon`."""
         from .geometry import ConvexPolygon
@@ -193,7 +200,10 @@ class FleetResult:
             (over every applied state and input, against the constraints of
             the robot's model with the region added), ``solve_time_median_ms``,
             ``solve_time_p95_ms``, ``solve_time_max_ms``, ``backend``,
-            ``horizon``, ``wall_time_s``.
+            ``horizon``, ``wall_time_s``, ``min_separation`` (over the run),
+            ``safety_radius`` (None when the run did not use one) and
+            ``separation_violations`` (iterates closer than 2 x safety_radius
+            by more than 1e-9, 0 without a radius).
         """
         K = self.iterations
         times_ms = 1e3 * self.solve_times.ravel()
@@ -223,6 +233,10 @@ class FleetResult:
             "backend": md.get("backend"),
             "horizon": md.get("horizon"),
             "wall_time_s": md.get("wall_time_s"),
+            "min_separation": float(self.min_separation.min()),
+            "safety_radius": md.get("safety_radius"),
+            "separation_violations": int(np.sum(self.min_separation < 2 * (md.get("safety_radius") or 0.0)
+                                                - 1e-9)),
         }
 
     # -- plots (the paper's figures) -----------------------------------------
@@ -462,10 +476,20 @@ class _Agent:
         self.x = np.array(x0, dtype=float)
         self.previous = None  # last MPCSolution: warm start, and fallback on failure
 
-    def act(self, reference):
-        """Measure, solve (4), apply u_0.  Returns ``(solution, x_next)``."""
+    def act(self, reference, cell=None):
+        """Measure, solve (4), apply u_0.  Returns ``(solution, u0, x_next)``.
+
+        ``cell = (padded rows or None, BufferedCell, tol)``: the robot's buffered
+        cell; the applied input then keeps it inside (:func:`mpcc.fleet.safety.safe_step`).
+        """
         x = self.x  # line 4: measure the state
-        sol = self.controller.solve(x, reference, warm_start=self.previous)  # line 5
+        if cell is None:
+            sol = self.controller.solve(x, reference, warm_start=self.previous)  # line 5
+        else:
+            from .fleet.safety import safe_step
+
+            sol = self.controller.solve(x, reference, warm_start=self.previous, cell=cell[0])
+            sol, _, _ = safe_step(self.controller, self.model, x, sol, *cell)
         u0 = np.asarray(sol.u0, dtype=float).reshape(-1)
         if not np.all(np.isfinite(u0)):
             raise RuntimeError(
@@ -480,7 +504,7 @@ class _Agent:
 
 # options of simulate_mpcc itself (everything else goes to TrackingMPC)
 _FLEET_OPTIONS = ("parallel", "gate_tol", "robot_options", "callback", "record_predictions",
-                  "optimal_cost")
+                  "optimal_cost", "safety_radius", "dt", "max_cell_rows", "reference_update")
 
 
 def _mpc_option_names():
@@ -570,6 +594,31 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             Store each robot's predicted horizon per iteration.
         ``optimal_cost`` : float
             Known optimum of H, stored for :meth:`FleetResult.summary`.
+        ``safety_radius`` : float, default 0
+            Robot footprint radius r >= 0.  When > 0 every robot's predicted
+            positions are constrained to its buffered Voronoi cell (its cell
+            shrunk by r from every bisector, :func:`mpcc.buffered_voronoi_cells`)
+            computed from the current positions, as parameters of the built
+            problem; the applied step is checked and falls back to a motion that
+            stays in the cell (see :mod:`mpcc.fleet.safety`), so robots stay
+            >= 2r apart.  The region itself is not shrunk.  0 is the paper's
+            problem exactly.  Robots starting closer than 2r raise ValueError.
+        ``max_cell_rows`` : int, optional
+            Half-planes per cell the MPC is built for (default min(M - 1, 10));
+            a cell that needs more makes its robot hold (recorded).
+        ``dt`` : float, optional
+            Seconds per iteration for a time-varying density: iteration k runs at
+            ``t_k = k dt``.  Default: the model's sampling time (``model.dt``, else
+            ``model.Ts``); required for a TimeVaryingDensity when it has none.
+        ``reference_update`` : {"gate", "centroids"}, optional
+            ``"gate"``: lines 8-10 of Algorithm 1 (the default for a static
+            density).  ``"centroids"``: the references move to the current
+            centroids ``c_i(p(k), t_k)`` every iteration (the default for a
+            :class:`mpcc.TimeVaryingDensity`: with a moving Φ the gate closes once
+            the robots park on stale references and never tracks the motion).
+            Neither gives a guarantee on H for a moving Φ (Proposition 1 is for
+            a fixed Φ); constraint satisfaction and the separation do not depend
+            on the references.
 
     Returns
     -------
@@ -645,12 +694,30 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         except ValueError as exc:
             raise ValueError(f"robot {i}: initial state outside its constraints: {exc}") from exc
 
+    # Collision-free coverage and a time-varying density (mpcc.fleet.safety)
+    from .fleet.safety import CELL_TOL, check_initial_separation, fleet_cells
+
+    safety_radius = fleet_opts.get("safety_radius", 0.0)
+    if isinstance(safety_radius, bool) or not isinstance(safety_radius, (int, float, np.integer, np.floating)):
+        raise TypeError(f"safety_radius must be a real number, got {type(safety_radius).__name__}")
+    safety_radius = float(safety_radius)
+    if not (np.isfinite(safety_radius) and safety_radius >= 0):
+        raise ValueError(f"safety_radius must be finite and >= 0, got {safety_radius!r}")
+    cell_rows = 0
+    if safety_radius > 0:
+        check_initial_separation(np.stack([m.C @ x0[i] for i, m in enumerate(robot_models)]), safety_radius)
+        cell_rows = fleet_opts.get("max_cell_rows")
+        cell_rows = max(1, min(M - 1, 10)) if cell_rows is None else _check_int(cell_rows, "max_cell_rows", 1)
+    density, dt, reference_update = _time_options(density, models, fleet_opts)
+
     # Build once, solve many: one TrackingMPC per (model object, per-robot options,
     # worker thread).
     workers = _check_workers(fleet_opts.get("parallel"), M)
     groups = [g.tolist() for g in np.array_split(np.arange(M), workers)]
     group_of = {i: gi for gi, g in enumerate(groups) for i in g}
     common = dict(options)
+    if cell_rows:
+        common["cell_rows"] = cell_rows
     if horizon is not None:
         common["horizon"] = horizon
     if backend is not None:
@@ -682,6 +749,9 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         "robot_options": _jsonable(robot_options),
         "models": [getattr(m, "name", type(m).__name__) for m in models],
         "density": None if density is None else repr(density),
+        "safety_radius": safety_radius,
+        "dt": dt,
+        "reference_update": reference_update,
         "gate_tol": gate_tol,
         "seed": seed,
         "optimal_cost": fleet_opts.get("optimal_cost"),
@@ -719,12 +789,12 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     def positions_of(states):
         return np.stack([robot_models[i].C @ states[i] for i in range(M)])
 
-    def coverage(p):
-        # centroids and H from one exact diagram; the cell polygons are not built
-        # (plots recompute them from the stored positions)
+    def coverage(p, k):
+        # centroids and H from one exact diagram, with Φ(·, t_k); the cell polygons
+        # are not built (plots recompute them from the stored positions)
         from .coverage import _centroids_and_cost
 
-        c, h = _centroids_and_cost(p, poly, density)
+        c, h = _centroids_and_cost(p, poly, density if dt is None else density.at(k * dt))
         return np.asarray(c, float), float(h)
 
     start = 0
@@ -747,7 +817,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         # Line 1: r_i = c_i(p(0)), e_i = ||p_i(0) - c_i(p(0))||.
         arr["states"][0] = x0
         p0 = positions_of(x0)
-        c0, h0 = coverage(p0)
+        c0, h0 = coverage(p0, 0)
         arr["positions"][0] = p0
         arr["centroids"][0] = c0
         arr["costs"][0] = h0
@@ -761,8 +831,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
 
         executor = ThreadPoolExecutor(max_workers=workers)
 
-    def act_group(group, r):
-        return [agents[i].act(r[i]) for i in group]
+    def act_group(group, r, cells=None):
+        return [agents[i].act(r[i], None if cells is None else cells[i]) for i in group]
     t_start = time.perf_counter()
 
     def result_view(k_done):
@@ -780,11 +850,15 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         r = arr["references"][start].copy()
         e = arr["errors"][start].copy()
         for k in range(start, K):
+            cells = None
+            if safety_radius > 0:   # each robot's buffered cell from the current positions
+                padded, buffered = fleet_cells(positions_of(arr["states"][k]), poly, safety_radius, cell_rows)
+                cells = [(padded[i], buffered[i], CELL_TOL * diameter) for i in range(M)]
             # Lines 3-7: every agent, on local information only.
             if executor is None:
-                outcomes = [ag.act(r[i]) for i, ag in enumerate(agents)]
+                outcomes = act_group(range(M), r, cells)
             else:
-                outcomes = [o for part in executor.map(act_group, groups, [r] * workers)
+                outcomes = [o for part in executor.map(act_group, groups, [r] * workers, [cells] * workers)
                             for o in part]
             for i, (sol, u0, x_next) in enumerate(outcomes):
                 arr["inputs"][k, i] = u0
@@ -802,11 +876,11 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
                 arr["input_violation"][k, i] = robot_models[i].input_violation(u0)
             # Lines 8-10: the only central step.
             p = positions_of(arr["states"][k + 1])
-            c, h = coverage(p)
+            c, h = coverage(p, k + 1)
             arr["positions"][k + 1] = p
             arr["centroids"][k + 1] = c
             arr["costs"][k + 1] = h
-            if reference_gate(np.linalg.norm(p - r, axis=1), e, tol=gate_tol):
+            if reference_update == "centroids" or reference_gate(np.linalg.norm(p - r, axis=1), e, tol=gate_tol):
                 r = c.copy()
                 e = np.linalg.norm(p - r, axis=1)
                 arr["updated"][k] = True
@@ -827,6 +901,31 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         pass  # nothing ran; the checkpoint already holds the whole run
     result = result_view(K)
     return result
+
+
+def _time_options(density, models, fleet_opts):
+    """(density, dt or None, reference_update) for simulate_mpcc; dt is None for a static density."""
+    from .coverage.time_varying import TimeVaryingDensity
+
+    moving = isinstance(density, TimeVaryingDensity)
+    update = fleet_opts.get("reference_update")
+    update = ("centroids" if moving else "gate") if update is None else update
+    if update not in ("gate", "centroids"):
+        raise ValueError(f"reference_update must be 'gate' or 'centroids', got {update!r}")
+    dt = fleet_opts.get("dt")
+    if dt is None:
+        steps = {getattr(m, "dt", None) or getattr(m, "Ts", None) for m in models}
+        if moving and (None in steps or len(steps) != 1):
+            raise ValueError("a TimeVaryingDensity needs dt (seconds per iteration): the models have "
+                             + ("no sampling time" if None in steps else f"different sampling times {sorted(steps)}"))
+        dt = steps.pop() if len(steps) == 1 else None
+    if dt is not None:
+        if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)):
+            raise TypeError(f"dt must be a real number of seconds, got {type(dt).__name__}")
+        dt = float(dt)
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be positive and finite, got {dt!r}")
+    return density, (dt if moving else None), update
 
 
 def _check_int(value, name, minimum):
@@ -864,7 +963,10 @@ def _fingerprint(x0, vertices, robot_models, md, record_predictions):
             if a is not None:
                 h.update(np.ascontiguousarray(a, dtype=float).tobytes())
     keys = ("backend", "horizon", "options", "robot_options", "models", "density", "gate_tol")
-    h.update(json.dumps({k: md[k] for k in keys}, sort_keys=True).encode())
+    # the safety and time options enter only when used, so older checkpoints still resume
+    extra = {k: md[k] for k in ("safety_radius", "dt", "reference_update")
+             if md.get(k) not in (None, 0.0, "gate")}
+    h.update(json.dumps({**{k: md[k] for k in keys}, **extra}, sort_keys=True).encode())
     h.update(bytes([record_predictions]))
     return h.hexdigest()
 
