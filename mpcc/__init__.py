@@ -25,6 +25,12 @@ _EXPORTS = {
     "Partition": "coverage",
     "CellMoments": "coverage",
     "validate_positions": "geometry",
+    # beyond the paper: time-varying densities, buffered cells (Eberhard et al. 2025)
+    "TimeVaryingDensity": "coverage.time_varying",
+    "MovingGaussianMixture": "coverage.time_varying",
+    "BufferedCell": "coverage.buffered",
+    "buffered_voronoi_cells": "coverage.buffered",
+    "check_separation": "coverage.buffered",
     "plot_partition": "plotting",
     "plot_cost": "plotting",
     "plot_density": "plotting",
