@@ -28,6 +28,8 @@ _EXPORTS = {
     # beyond the paper: time-varying densities, buffered cells (Eberhard et al. 2025)
     "TimeVaryingDensity": "coverage.time_varying",
     "MovingGaussianMixture": "coverage.time_varying",
+    "tracking_lloyd": "coverage.time_varying",
+    "coverage_cost_over_time": "coverage.time_varying",
     "BufferedCell": "coverage.buffered",
     "buffered_voronoi_cells": "coverage.buffered",
     "check_separation": "coverage.buffered",

@@ -10,7 +10,10 @@ its ``.at(t)`` is a :class:`mpcc.GaussianMixture`, so its closed-form box
 moments and accuracy statements carry over.
 
 :func:`mpcc.simulate_mpcc` accepts a time-varying density and evaluates
-iteration k with ``Φ(·, t_k)``, ``t_k = k dt``.
+iteration k with ``Φ(·, t_k)``, ``t_k = k dt``. The baselines it is compared
+with are here too: :func:`tracking_lloyd` (single integrators moving toward the
+current centroids, at most ``max_step`` per step) and
+:func:`coverage_cost_over_time` (the cost of given, e.g. fixed, positions).
 """
 
 from __future__ import annotations
@@ -21,7 +24,7 @@ import numpy as np
 
 from .density import GaussianMixture, evaluate_density
 
-__all__ = ["TimeVaryingDensity", "MovingGaussianMixture"]
+__all__ = ["TimeVaryingDensity", "MovingGaussianMixture", "tracking_lloyd", "coverage_cost_over_time"]
 
 
 def _check_time(t):
@@ -241,3 +244,100 @@ class MovingGaussianMixture(TimeVaryingDensity):
         how = "callable path" if self._path is not None else \
             f"{len(self.waypoints)} waypoints, period {self.period:g}"
         return f"MovingGaussianMixture(k={len(self._template.means)}, {how})"
+
+
+def _check_step(dt, name="dt"):
+    if isinstance(dt, bool) or not isinstance(dt, numbers.Real):
+        raise TypeError(f"{name} must be a real number, got {type(dt).__name__}")
+    dt = float(dt)
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"{name} must be positive and finite, got {dt!r}")
+    return dt
+
+
+def _static(density, t):
+    return density.at(t) if isinstance(density, TimeVaryingDensity) else density
+
+
+def tracking_lloyd(positions, region, density, iterations, dt, max_step=None):
+    """Lloyd's map on a moving density: ``p(k+1) = p(k) + sat(c(p(k), t_k) - p(k))``.
+
+    Single integrators, each moving straight toward its current centroid
+    ``c_i(p(k), t_k)`` (computed with ``Φ(·, t_k)``, ``t_k = k dt``) by at most
+    ``max_step`` per step (``v_max dt`` for a speed limit v_max; None: the
+    whole way, plain Lloyd). The speed-limited fleet of
+    :func:`mpcc.speed_limited_map`, applied with the density of each instant.
+
+    Parameters
+    ----------
+    positions : (M, 2) array_like
+        p(0), in the region.
+    region : ConvexPolygon
+    density : TimeVaryingDensity or static density or None
+    iterations : int
+        K >= 0.
+    dt : float
+        Seconds per step (> 0).
+    max_step : float, optional
+        Largest move per step (> 0).
+
+    Returns
+    -------
+    LloydResult
+        ``positions (K+1, M, 2)`` and ``costs (K+1,)``, ``costs[k]`` the cost
+        of p(k) against ``Φ(·, t_k)``.
+    """
+    from .cost import LloydResult, _centroids_and_cost
+    from .geometry import _check_int, _check_positions
+
+    K = _check_int(iterations, "iterations", 0)
+    dt = _check_step(dt)
+    d = None if max_step is None else _check_step(max_step, "max_step")
+    p = _check_positions(positions, region)
+    path, costs = [p], []
+    for k in range(K + 1):
+        c, h = _centroids_and_cost(path[-1], region, _static(density, k * dt), check=False)
+        costs.append(h)
+        if k == K:
+            break
+        step = c - path[-1]
+        if d is not None:
+            n = np.linalg.norm(step, axis=1)
+            step = step * np.minimum(1.0, d / np.where(n > 0, n, 1.0))[:, None]
+        path.append(path[-1] + step)
+    return LloydResult(positions=np.array(path), costs=np.array(costs), converged=False, iterations=K)
+
+
+def coverage_cost_over_time(positions, region, density, dt, iterations=None):
+    """``H(p(k), V(p(k)))`` against ``Φ(·, t_k)`` for k = 0..K.
+
+    Parameters
+    ----------
+    positions : (M, 2) or (K+1, M, 2) array_like
+        Fixed positions (a fleet that does not move; then ``iterations`` gives
+        K) or one configuration per instant.
+    region : ConvexPolygon
+    density : TimeVaryingDensity or static density or None
+    dt : float
+        Seconds per step (> 0).
+    iterations : int, optional
+        K, required with fixed positions.
+
+    Returns
+    -------
+    (K+1,) ndarray
+    """
+    from .cost import _centroids_and_cost
+    from .geometry import _check_int
+
+    dt = _check_step(dt)
+    P = np.asarray(positions, dtype=float)
+    if P.ndim == 2:
+        if iterations is None:
+            raise ValueError("fixed (M, 2) positions need iterations (K)")
+        P = np.broadcast_to(P, (_check_int(iterations, "iterations", 0) + 1,) + P.shape)
+    elif P.ndim != 3 or P.shape[2] != 2:
+        raise ValueError(f"positions must be (M, 2) or (K+1, M, 2), got shape {P.shape}")
+    elif iterations is not None and iterations + 1 != len(P):
+        raise ValueError(f"iterations={iterations} but positions hold {len(P)} instants")
+    return np.array([_centroids_and_cost(P[k], region, _static(density, k * dt))[1] for k in range(len(P))])
