@@ -1,0 +1,82 @@
+"""Cost of the buffered-cell constraints (issue 13): solve time per robot with and without them.
+
+One collision-free closed loop (6 bicycles in the unit square, uniform density,
+safety radius 0.05, N = 10, IPOPT) records every robot's problem
+``(x0, reference, cell)``. Each problem is then solved twice, side by side and
+cold-started (so both see the same start): by the MPC built with
+``cell_rows`` (its cell passed as parameters) and by the MPC without cells.
+Also reported: the medians of the two closed loops themselves (with and
+without the radius; different trajectories) and the time to compute the
+buffered cells of the fleet.
+
+``python benchmarks/bench_safety.py [--quick]`` prints the figures as JSON;
+``run()`` returns them as a dict.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import sys
+import time
+
+import numpy as np
+
+import mpcc
+
+
+def _fleet(M, seed, separation):
+    rng = np.random.default_rng(seed)
+    while True:
+        p = rng.uniform(0.05, 0.95, (M, 2))
+        if mpcc.check_separation(p, 0.0)[0] >= separation:
+            x = np.zeros((M, 4))
+            x[:, :2] = p
+            return x
+
+
+def run(quick=False, M=6, radius=0.05, horizon=10, seed=0, backend="ipopt"):
+    """Measure; returns a dict of medians (ms) and ratios."""
+    iterations = 5 if quick else 20
+    region = mpcc.ConvexPolygon.box(0, 0, 1, 1)
+    model = mpcc.Bicycle()
+    x0 = _fleet(M, seed, 2 * radius + 0.05)
+    common = dict(iterations=iterations, horizon=horizon, backend=backend, progress=False)
+    safe = mpcc.simulate_mpcc(model, x0, region, safety_radius=radius, **common)
+    plain = mpcc.simulate_mpcc(model, x0, region, **common)
+
+    rows = safe.metadata.get("options", {}).get("cell_rows") or max(1, min(M - 1, 10))
+    constrained = model.with_region(region)
+    with_cells = mpcc.TrackingMPC(constrained, horizon=horizon, backend=backend, cell_rows=rows)
+    without = mpcc.TrackingMPC(constrained, horizon=horizon, backend=backend)
+    t_cells, t_plain, t_geom = [], [], []
+    for k in range(iterations):
+        t = time.perf_counter()
+        cells = mpcc.buffered_voronoi_cells(safe.positions[k], region, radius)
+        t_geom.append(time.perf_counter() - t)
+        for i in range(M):
+            x, r = safe.states[k, i], safe.references[k, i]
+            a = with_cells.solve(x, r, cell=(cells[i].A, cells[i].b))
+            b = without.solve(x, r)
+            t_cells.append(a.solve_time)
+            t_plain.append(b.solve_time)
+    med = lambda v: float(np.median(v)) * 1e3  # noqa: E731
+    return {
+        "case": f"{M} bicycles, unit square, uniform density, r = {radius}, N = {horizon}, {backend}, "
+                f"{iterations} iterations",
+        "cell_rows": int(rows),
+        "solve_ms_median_with_cells": med(t_cells),
+        "solve_ms_median_without_cells": med(t_plain),
+        "ratio_with_over_without": med(t_cells) / med(t_plain),
+        "closed_loop_solve_ms_median_safe": med(safe.solve_times),
+        "closed_loop_solve_ms_median_plain": med(plain.solve_times),
+        "buffered_cells_ms_median": med(t_geom),
+        "safe_run_min_separation": float(safe.min_separation.min()),
+        "safe_run_fallbacks": int(safe.fallback.sum()),
+        "machine": f"{platform.machine()} {os.cpu_count()} cpus (shared; loaded)",
+    }
+
+
+if __name__ == "__main__":
+    print(json.dumps(run(quick="--quick" in sys.argv), indent=1))
