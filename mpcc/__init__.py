@@ -68,6 +68,9 @@ _EXPORTS = {
     "FleetResult": "fleet",
     "reference_gate": "fleet",
     "reproduce_paper": "paper",
+    "compare_hotspot": "experiments.hotspot",
+    "hotspot_density": "experiments.hotspot",
+    "hotspot_fleet": "experiments.hotspot",
     "paper_setup": "paper",
 }
 
