@@ -71,6 +71,8 @@ _EXPORTS = {
     "compare_hotspot": "experiments.hotspot",
     "hotspot_density": "experiments.hotspot",
     "hotspot_fleet": "experiments.hotspot",
+    "periodic_plan": "experiments.planner",
+    "PeriodicPlan": "experiments.planner",
     "paper_setup": "paper",
 }
 

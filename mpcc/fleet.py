@@ -618,7 +618,9 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             the robots park on stale references and never tracks the motion).
             Neither gives a guarantee on H for a moving Φ (Proposition 1 is for
             a fixed Φ); constraint satisfaction and the separation do not depend
-            on the references.
+            on the references.  A callable ``f(k, t_k, positions, centroids)``
+            returning (M, 2) references sets them at every iterate k (a planned
+            schedule, e.g. :meth:`mpcc.PeriodicPlan.references`).
 
     Returns
     -------
@@ -751,7 +753,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         "density": None if density is None else repr(density),
         "safety_radius": safety_radius,
         "dt": dt,
-        "reference_update": reference_update,
+        "reference_update": reference_update if isinstance(reference_update, str) else repr(reference_update),
         "gate_tol": gate_tol,
         "seed": seed,
         "optimal_cost": fleet_opts.get("optimal_cost"),
@@ -821,8 +823,9 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         arr["positions"][0] = p0
         arr["centroids"][0] = c0
         arr["costs"][0] = h0
-        arr["references"][0] = c0
-        arr["errors"][0] = np.linalg.norm(p0 - c0, axis=1)
+        arr["references"][0] = c0 if not callable(reference_update) else \
+            _scheduled(reference_update, 0, dt, p0, c0)
+        arr["errors"][0] = np.linalg.norm(p0 - arr["references"][0], axis=1)
         arr["state_violation"][0] = [robot_models[i].state_violation(x0[i]) for i in range(M)]
 
     executor = None
@@ -880,7 +883,11 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             arr["positions"][k + 1] = p
             arr["centroids"][k + 1] = c
             arr["costs"][k + 1] = h
-            if reference_update == "centroids" or reference_gate(np.linalg.norm(p - r, axis=1), e, tol=gate_tol):
+            if callable(reference_update):
+                r = _scheduled(reference_update, k + 1, dt, p, c)
+                e = np.linalg.norm(p - r, axis=1)
+                arr["updated"][k] = True
+            elif reference_update == "centroids" or reference_gate(np.linalg.norm(p - r, axis=1), e, tol=gate_tol):
                 r = c.copy()
                 e = np.linalg.norm(p - r, axis=1)
                 arr["updated"][k] = True
@@ -910,8 +917,8 @@ def _time_options(density, models, fleet_opts):
     moving = isinstance(density, TimeVaryingDensity)
     update = fleet_opts.get("reference_update")
     update = ("centroids" if moving else "gate") if update is None else update
-    if update not in ("gate", "centroids"):
-        raise ValueError(f"reference_update must be 'gate' or 'centroids', got {update!r}")
+    if not callable(update) and update not in ("gate", "centroids"):
+        raise ValueError(f"reference_update must be 'gate', 'centroids' or a callable, got {update!r}")
     dt = fleet_opts.get("dt")
     if dt is None:
         steps = {getattr(m, "dt", None) or getattr(m, "Ts", None) for m in models}
@@ -926,6 +933,14 @@ def _time_options(density, models, fleet_opts):
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be positive and finite, got {dt!r}")
     return density, (dt if moving else None), update
+
+
+def _scheduled(update, k, dt, p, c):
+    r = np.asarray(update(k, None if dt is None else k * dt, p.copy(), c.copy()), dtype=float)
+    if r.shape != p.shape or not np.all(np.isfinite(r)):
+        raise ValueError(f"reference_update({k}, ...) must return finite ({len(p)}, 2) references, "
+                         f"got shape {r.shape}")
+    return r
 
 
 def _check_int(value, name, minimum):
