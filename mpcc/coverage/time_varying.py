@@ -288,7 +288,8 @@ def tracking_lloyd(positions, region, density, iterations, dt, max_step=None):
         of p(k) against ``Φ(·, t_k)``.
     """
     from .cost import LloydResult, _centroids_and_cost
-    from .geometry import _check_int, _check_positions
+    from .._validate import check_int as _check_int
+    from .geometry import _check_positions
 
     K = _check_int(iterations, "iterations", 0)
     dt = _check_step(dt)
@@ -328,7 +329,7 @@ def coverage_cost_over_time(positions, region, density, dt, iterations=None):
     (K+1,) ndarray
     """
     from .cost import _centroids_and_cost
-    from .geometry import _check_int
+    from .._validate import check_int as _check_int
 
     dt = _check_step(dt)
     P = np.asarray(positions, dtype=float)

@@ -32,7 +32,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..coverage.geometry import ConvexPolygon, _check_int, _check_positions
+from .._validate import check_int as _check_int
+from ..coverage.geometry import ConvexPolygon, _check_positions
 from ..coverage.time_varying import TimeVaryingDensity
 
 __all__ = ["PeriodicPlan", "periodic_plan"]
