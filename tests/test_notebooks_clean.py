@@ -12,6 +12,7 @@ EXPECTED = [
     "03_terminal_ingredients",
     "04_mpc_tuning",
     "05_bicycle_fleet",
+    "07_time_varying_and_safe",
 ]
 
 
