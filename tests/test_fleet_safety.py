@@ -59,6 +59,17 @@ def test_bicycle_fleets_stay_2r_apart(M, seed, moving):
     assert res.metadata["safety_radius"] == r
 
 
+def test_fatrop_fleet_with_cells_stays_2r_apart():
+    # fatrop takes the cell rows too (they are laid out stage by stage like every path row)
+    model, r = mpcc.Bicycle(), 0.05
+    x0 = _fleet(model, 6, r, 9)
+    res = mpcc.simulate_mpcc(model, x0, Q, density=_moving(), iterations=4, horizon=5, backend="fatrop",
+                             progress=False, safety_radius=r)
+    _check_invariants(res, model.with_region(Q), r)
+    assert res.metadata["backend"] == "fatrop"
+    assert sum("SOLVER_RET_SUCCESS" in s for s in res.statuses.ravel()) >= res.statuses.size // 2
+
+
 @pytest.mark.parametrize("M, seed, moving", [(6, 3, False), (10, 4, True)])
 def test_drag_double_integrator_fleets_stay_2r_apart(M, seed, moving):
     model, r = mpcc.DragDoubleIntegrator(), 0.03
