@@ -141,3 +141,22 @@ def compare_hotspot(kind="crossing", M=6, seed=0, iterations=60, safety_radius=0
         "solver_failures": {n: int((~res.success).sum()) for n, res in runs.items()},
         "updates": {n: int(res.updated.sum()) for n, res in runs.items()},
     }
+
+
+def _main(argv=None):
+    """``python -m mpcc.experiments.hotspot [crossing|circling] [K] [r]``: the figures as JSON."""
+    import json
+    import sys
+
+    args = sys.argv[1:] if argv is None else argv
+    kind = args[0] if args else "crossing"
+    K = int(args[1]) if len(args) > 1 else 60
+    r = float(args[2]) if len(args) > 2 else 0.08
+    out = compare_hotspot(kind, M=6, seed=0, iterations=K, safety_radius=r, horizon=10, include_gate=True)
+    keys = ("time_averaged_cost", "min_separation", "safety_radius", "fallbacks", "solver_failures", "updates")
+    print(json.dumps({"case": f"{kind}, 6 bicycles, seed 0, K = {K}, N = 10, ipopt", **{k: out[k] for k in keys}},
+                     indent=1))
+
+
+if __name__ == "__main__":
+    _main()
