@@ -189,3 +189,20 @@ def dataclass_fallback(sol):
     import dataclasses
 
     return dataclasses.replace(sol, fallback=True, success=False, status="forced")
+
+
+def test_threads_and_checkpoint_resume_are_bit_identical_with_cells(tmp_path):
+    model, r = mpcc.Bicycle(), 0.05
+    x0 = _fleet(model, 4, r, 10)
+    kw = dict(density=_moving(), horizon=5, progress=False, safety_radius=r)
+    serial = mpcc.simulate_mpcc(model, x0, Q, iterations=4, **kw)
+    threads = mpcc.simulate_mpcc(model, x0, Q, iterations=4, parallel=2, **kw)
+    ck = tmp_path / "ck.npz"
+    mpcc.simulate_mpcc(model, x0, Q, iterations=2, checkpoint=ck, checkpoint_every=1, **kw)
+    resumed = mpcc.simulate_mpcc(model, x0, Q, iterations=4, checkpoint=ck, **kw)
+    for other in (threads, resumed):
+        for name in ("states", "inputs", "references", "costs", "fallback"):
+            assert np.array_equal(getattr(serial, name), getattr(other, name)), name
+    # another radius is another set-up: the checkpoint is refused
+    with pytest.raises(ValueError, match="another set-up"):
+        mpcc.simulate_mpcc(model, x0, Q, iterations=4, checkpoint=ck, **{**kw, "safety_radius": 0.06})
