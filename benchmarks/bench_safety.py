@@ -4,7 +4,8 @@ One collision-free closed loop (6 bicycles in the unit square, uniform density,
 safety radius 0.05, N = 10, IPOPT) records every robot's problem
 ``(x0, reference, cell)``. Each problem is then solved twice, side by side and
 cold-started (so both see the same start): by the MPC built with
-``cell_rows`` (its cell passed as parameters) and by the MPC without cells.
+``cell_rows`` (its cell passed as parameters) and by the MPC without cells,
+with IPOPT and with fatrop.
 Also reported: the medians of the two closed loops themselves (with and
 without the radius; different trajectories) and the time to compute the
 buffered cells of the fleet.
@@ -46,29 +47,33 @@ def run(quick=False, M=6, radius=0.05, horizon=10, seed=0, backend="ipopt"):
     safe = mpcc.simulate_mpcc(model, x0, region, safety_radius=radius, **common)
     plain = mpcc.simulate_mpcc(model, x0, region, **common)
 
-    rows = safe.metadata.get("options", {}).get("cell_rows") or max(1, min(M - 1, 10))
+    rows = max(1, min(M - 1, 10))
     constrained = model.with_region(region)
-    with_cells = mpcc.TrackingMPC(constrained, horizon=horizon, backend=backend, cell_rows=rows)
-    without = mpcc.TrackingMPC(constrained, horizon=horizon, backend=backend)
-    t_cells, t_plain, t_geom = [], [], []
+    cells_k, t_geom = [], []
     for k in range(iterations):
         t = time.perf_counter()
-        cells = mpcc.buffered_voronoi_cells(safe.positions[k], region, radius)
+        cells_k.append(mpcc.buffered_voronoi_cells(safe.positions[k], region, radius))
         t_geom.append(time.perf_counter() - t)
-        for i in range(M):
-            x, r = safe.states[k, i], safe.references[k, i]
-            a = with_cells.solve(x, r, cell=(cells[i].A, cells[i].b))
-            b = without.solve(x, r)
-            t_cells.append(a.solve_time)
-            t_plain.append(b.solve_time)
     med = lambda v: float(np.median(v)) * 1e3  # noqa: E731
+    per_backend = {}
+    for name in ("ipopt", "fatrop"):
+        with_cells = mpcc.TrackingMPC(constrained, horizon=horizon, backend=name, cell_rows=rows)
+        without = mpcc.TrackingMPC(constrained, horizon=horizon, backend=name)
+        t_cells, t_plain = [], []
+        for k in range(iterations):
+            for i in range(M):
+                x, r = safe.states[k, i], safe.references[k, i]
+                c = cells_k[k][i]
+                t_cells.append(with_cells.solve(x, r, cell=(c.A, c.b)).solve_time)
+                t_plain.append(without.solve(x, r).solve_time)
+        per_backend[name] = {"solve_ms_median_with_cells": med(t_cells),
+                             "solve_ms_median_without_cells": med(t_plain),
+                             "ratio_with_over_without": med(t_cells) / med(t_plain)}
     return {
         "case": f"{M} bicycles, unit square, uniform density, r = {radius}, N = {horizon}, {backend}, "
                 f"{iterations} iterations",
         "cell_rows": int(rows),
-        "solve_ms_median_with_cells": med(t_cells),
-        "solve_ms_median_without_cells": med(t_plain),
-        "ratio_with_over_without": med(t_cells) / med(t_plain),
+        "cold_solves": per_backend,
         "closed_loop_solve_ms_median_safe": med(safe.solve_times),
         "closed_loop_solve_ms_median_plain": med(plain.solve_times),
         "buffered_cells_ms_median": med(t_geom),
