@@ -71,6 +71,8 @@ class MPCSolution:
         Steady-state decision variables (``(r_bar, s)``), used for warm starts.
     x0, reference : ndarray
         The data this solution was computed for.
+    lam_g, lam_x : ndarray
+        Constraint and bound multipliers (warm start of the next solve); None for a fallback.
     """
 
     u0: np.ndarray
@@ -136,13 +138,7 @@ class TrackingMPC:
         if isinstance(cell_rows, bool) or not isinstance(cell_rows, (int, np.integer)) or cell_rows < 0:
             raise ValueError(f"cell_rows must be an integer >= 0, got {cell_rows!r}")
         self.cell_rows = int(cell_rows)
-        if options is None:
-            options = MPCOptions()
-        elif isinstance(options, dict):
-            options = MPCOptions().replace(**options)
-        elif not isinstance(options, MPCOptions):
-            raise ArgumentTypeError(f"options must be an MPCOptions (or a dict of its fields), "
-                                    f"got {type(options).__name__}")
+        options = MPCOptions.coerce(options)
         if overrides:
             options = options.replace(**overrides)
         if options.backend not in available_backends():
