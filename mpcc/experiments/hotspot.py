@@ -63,6 +63,17 @@ def hotspot_density(kind="crossing", duration=6.0, std=0.12):
 def hotspot_fleet(M=6, seed=0, separation=0.15, nx=4):
     """M robots at rest at seeded random positions of the unit square, pairwise >= ``separation`` apart.
 
+    Parameters
+    ----------
+    M : int
+        Number of robots.
+    seed : int
+        Seed of the positions (rejection sampling in [0.05, 0.95]²).
+    separation : float
+        Smallest pairwise distance.
+    nx : int
+        State size (positions first, the other states 0).
+
     Returns
     -------
     (M, nx) ndarray
@@ -101,6 +112,8 @@ def compare_hotspot(kind="crossing", M=6, seed=0, iterations=60, safety_radius=0
     include_gate : bool
         Also run the fleet (no radius) with the paper's gate as the reference
         update (key ``"mpcc_gate"``).
+    progress : bool
+        Progress bars of the runs.
 
     Returns
     -------
