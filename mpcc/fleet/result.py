@@ -113,7 +113,7 @@ class FleetResult:
             (over every applied state and input, against the constraints of
             the robot's model with the region added), ``solve_time_median_ms``,
             ``solve_time_p95_ms``, ``solve_time_max_ms``, ``backend``,
-            ``horizon``, ``wall_time_s``, ``min_separation`` (over the run),
+            ``horizon``, ``wall_time_s``, ``min_separation`` (over the run; None for one robot),
             ``safety_radius`` (None when the run did not record one) and
             ``separation_violations`` (iterates closer than 2 x safety_radius
             by more than 1e-9; 0 without a radius).
@@ -146,7 +146,7 @@ class FleetResult:
             "backend": md.get("backend"),
             "horizon": md.get("horizon"),
             "wall_time_s": md.get("wall_time_s"),
-            "min_separation": float(self.min_separation.min()),
+            "min_separation": float(self.min_separation.min()) if self.n_robots > 1 else None,
             "safety_radius": md.get("safety_radius"),
             "separation_violations": int(np.sum(self.min_separation
                                                 < 2 * (md.get("safety_radius") or 0.0) - 1e-9)),
