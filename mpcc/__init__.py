@@ -35,6 +35,14 @@ _EXPORTS = {
     "damped_lloyd_map": "coverage.proposition1",
     "speed_limited_map": "coverage.proposition1",
     "one_at_a_time_map": "coverage.proposition1",
+    # beyond the paper: time-varying densities, buffered cells (Eberhard et al. 2025)
+    "TimeVaryingDensity": "coverage.time_varying",
+    "MovingGaussianMixture": "coverage.time_varying",
+    "tracking_lloyd": "coverage.time_varying",
+    "coverage_cost_over_time": "coverage.time_varying",
+    "BufferedCell": "coverage.buffered",
+    "buffered_voronoi_cells": "coverage.buffered",
+    "check_separation": "coverage.buffered",
     # Sections 3-5: robots (eq. (2), (3), (7)), the tracking MPC (4), terminal ingredients
     "Model": "control.models",
     "Bicycle": "control.models",
@@ -73,6 +81,12 @@ _EXPORTS = {
     "sweep": "experiments.sweep",
     "SweepResult": "experiments.sweep",
     "local_cluster": "experiments.sweep",
+    # beyond the paper: moving hotspots, periodic planning
+    "compare_hotspot": "experiments.hotspot",
+    "hotspot_density": "experiments.hotspot",
+    "hotspot_fleet": "experiments.hotspot",
+    "periodic_plan": "experiments.planner",
+    "PeriodicPlan": "experiments.planner",
     # plots and panels
     "plot_partition": "viz.coverage",
     "plot_cost": "viz.coverage",
