@@ -1,4 +1,5 @@
-"""Experiments built on the package: Section 6 of the paper (:mod:`.paper`)."""
+"""Experiments built on the package: Section 6 of the paper (:mod:`.paper`), run specs
+(:mod:`.spec`, the TOML schema of ``python -m mpcc run``) and studies on Dask (:mod:`.sweep`)."""
 
 from .paper import PaperSetup, paper_setup, reproduce_paper
 

@@ -86,7 +86,10 @@ def fingerprint(x0, vertices, robot_models, md, record_predictions):
             if a is not None:
                 h.update(np.ascontiguousarray(a, dtype=float).tobytes())
     keys = ("backend", "horizon", "options", "robot_options", "models", "density", "gate_tol")
-    h.update(json.dumps({k: md[k] for k in keys}, sort_keys=True).encode())
+    # the safety and time options enter only when used, so older checkpoints still resume
+    extra = {k: md[k] for k in ("safety_radius", "dt", "reference_update")
+             if md.get(k) not in (None, 0.0, "gate")}
+    h.update(json.dumps({**{k: md[k] for k in keys}, **extra}, sort_keys=True).encode())
     h.update(bytes([record_predictions]))
     return h.hexdigest()
 

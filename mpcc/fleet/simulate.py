@@ -156,7 +156,8 @@ def _threads(parallel, M):
 def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None, backend=None, *,
                   mpc_options=None, robot_options=None, gate_tol=None, callback=None,
                   record_predictions=True, optimal_cost=None, parallel=None, progress=True,
-                  checkpoint=None, checkpoint_every=10, seed=None, **options):
+                  checkpoint=None, checkpoint_every=10, seed=None, controller_factory=None,
+                  safety_radius=0.0, dt=None, reference_update=None, max_cell_rows=None, **options):
     """Run Algorithm 1 (model predictive coverage control) for a fleet.
 
     Parameters
@@ -172,8 +173,10 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         inside the region).
     region : ConvexPolygon or (n, 2) array_like
         The region Q to cover.
-    density : callable, optional
-        Density Φ(q) on (K, 2) points; None is the uniform Φ = 1.
+    density : callable or TimeVaryingDensity, optional
+        Density Φ(q) on (K, 2) points; None is the uniform Φ = 1.  A
+        :class:`mpcc.TimeVaryingDensity` Φ(q, t) is evaluated at ``t_k = k dt``
+        at iterate k (partition, centroids and the recorded cost H).
     iterations : int
         Number K >= 0 of iterations of Algorithm 1.
     horizon : int, optional
@@ -213,6 +216,38 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     seed : int, optional
         Recorded in the metadata only (Algorithm 1 draws nothing at random; the
         argument lets callers that sampled x0 keep their seed with the result).
+    controller_factory : callable, optional
+        Called as ``controller_factory(model, options, cell_rows=...)`` instead of
+        ``TrackingMPC(model, options)`` to get each controller;
+        :func:`mpcc.sweep`'s workers pass a cache so that a controller is built
+        once per process.  It must return a controller equivalent to
+        ``TrackingMPC(model, options)`` and never one another thread uses.
+    safety_radius : float, default 0
+        Robot footprint radius r >= 0.  When > 0 every robot's predicted
+        positions are constrained to its buffered Voronoi cell (its cell shrunk
+        by r from every bisector, :func:`mpcc.buffered_voronoi_cells`) computed
+        from the current positions, passed as parameters of the built problem;
+        the applied step is checked and falls back to a motion that stays in the
+        cell (:mod:`mpcc.fleet.safety`), so robots stay >= 2r apart.  The region
+        itself is not shrunk.  0 is the paper's problem exactly.  Robots starting
+        closer than 2r raise ValueError naming them.
+    dt : float, optional
+        Seconds per iteration for a time-varying density.  Default: the models'
+        sampling time (``model.dt``, else ``model.Ts``); required for a
+        TimeVaryingDensity when the models have none.  Unused for a static Φ.
+    reference_update : {"gate", "centroids"} or callable, optional
+        ``"gate"``: lines 8-10 of Algorithm 1 (the default for a static Φ).
+        ``"centroids"``: the references move to the current centroids
+        ``c_i(p(k), t_k)`` at every iterate (the default for a TimeVaryingDensity:
+        with a moving Φ the gate closes once the robots park on stale
+        references).  Neither gives a guarantee on H for a moving Φ
+        (Proposition 1 is for a fixed Φ); the constraints and the separation do
+        not depend on the references.  A callable ``f(k, t_k, positions,
+        centroids)`` returning (M, 2) references sets them at every iterate (a
+        planned schedule, e.g. :meth:`mpcc.PeriodicPlan.references`).
+    max_cell_rows : int, optional
+        Half-planes per buffered cell the MPC is built for (default
+        min(M - 1, 10)); a robot whose cell needs more holds (recorded).
     **options
         Fields of :class:`mpcc.MPCOptions` (``Q``, ``R``, ``target_weight``,
         ``norm_epsilon``, ``solver_options``, ...), the older spelling of
@@ -236,8 +271,12 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     if callback is not None and not callable(callback):
         raise ArgumentTypeError("callback must be callable(k, result)")
     M, K = len(setup.x0), setup.iterations
+    safety_radius, cell_rows = _safety_options(safety_radius, max_cell_rows, setup)
+    dt, reference_update = _time_options(density, setup.models, dt, reference_update)
+    moving = _is_time_varying(density)
     groups = [g.tolist() for g in np.array_split(np.arange(M), _threads(parallel, M))]
-    controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups)
+    controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups,
+                                    factory=controller_factory, cell_rows=cell_rows)
     opts0 = setup.options[0]
     md = {
         "algorithm": "Algorithm 1 (Carron & Zeilinger 2020)",
@@ -247,6 +286,9 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         "robot_options": jsonable([o.to_dict() if o is not opts0 else None for o in setup.options]),
         "models": [m.name for m in setup.models],
         "density": None if density is None else repr(density),
+        "safety_radius": safety_radius,
+        "dt": dt,
+        "reference_update": reference_update if isinstance(reference_update, str) else repr(reference_update),
         "gate_tol": setup.gate_tol,
         "seed": seed,
         "optimal_cost": optimal_cost,
@@ -257,11 +299,11 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     rec = Recorder(K, setup.robot_models, opts0.horizon, record_predictions, setup.region, md)
     agents = [Agent(i, setup.robot_models[i], controllers[i], setup.x0[i]) for i in range(M)]
 
-    def coverage(p):
-        # centroids and H from one exact diagram; the cell polygons are not built
+    def coverage(p, k):
+        # centroids and H from one exact diagram, with Φ(·, t_k); the cell polygons are not built
         from ..coverage.cost import _centroids_and_cost
 
-        c, h = _centroids_and_cost(p, setup.region, density)
+        c, h = _centroids_and_cost(p, setup.region, density.at(k * dt) if moving else density)
         return np.asarray(c, float), float(h)
 
     start = 0
@@ -273,8 +315,12 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             ag.previous = warm[i]
         md["resumed_from"] = start
     else:
-        c0, h0 = coverage(rec.positions_of(setup.x0))   # line 1
+        p0 = rec.positions_of(setup.x0)
+        c0, h0 = coverage(p0, 0)   # line 1
         rec.start(setup.x0, c0, h0)
+        if callable(reference_update):
+            rec.arrays["references"][0] = _scheduled(reference_update, 0, dt, p0, c0)
+            rec.arrays["errors"][0] = np.linalg.norm(p0 - rec.arrays["references"][0], axis=1)
 
     fleet = LocalFleet(agents, groups)
     bar = _progress_bar(progress, K, start)
@@ -282,13 +328,20 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         r = rec.arrays["references"][start].copy()
         e = rec.arrays["errors"][start].copy()
         for k in range(start, K):
-            rec.record_solves(k, fleet.act(r))                      # lines 3-7, local
+            cells = _cells(rec.positions_of(rec.arrays["states"][k]), setup, safety_radius, cell_rows)
+            rec.record_solves(k, fleet.act(r, cells))               # lines 3-7, local
             p = rec.positions_of(rec.arrays["states"][k + 1])
-            c, h = coverage(p)
-            updated = reference_gate(np.linalg.norm(p - r, axis=1), e, tol=setup.gate_tol)   # line 8
-            if updated:                                             # line 9
-                r = c.copy()
+            c, h = coverage(p, k + 1)
+            if callable(reference_update):                          # a planned schedule
+                updated = True
+                r = _scheduled(reference_update, k + 1, dt, p, c)
                 e = np.linalg.norm(p - r, axis=1)
+            else:
+                updated = reference_update == "centroids" or \
+                    reference_gate(np.linalg.norm(p - r, axis=1), e, tol=setup.gate_tol)   # line 8
+                if updated:                                         # line 9
+                    r = c.copy()
+                    e = np.linalg.norm(p - r, axis=1)
             rec.record_iterate(k, p, c, h, updated, r, e)
             if bar is not None:
                 bar.update(1)
@@ -301,6 +354,72 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             bar.close()
         fleet.close()
     return rec.result()
+
+
+def _safety_options(radius, max_cell_rows, setup):
+    """(safety_radius, cell_rows); checks the initial separation."""
+    from .safety import check_initial_separation
+
+    if isinstance(radius, bool) or not isinstance(radius, (int, float, np.integer, np.floating)):
+        raise ArgumentTypeError(f"safety_radius must be a real number, got {type(radius).__name__}")
+    radius = float(radius)
+    if not (np.isfinite(radius) and radius >= 0):
+        raise ValueError(f"safety_radius must be finite and >= 0, got {radius!r}")
+    if radius == 0:
+        return 0.0, 0
+    M = len(setup.x0)
+    check_initial_separation(np.stack([m.C @ x for m, x in zip(setup.robot_models, setup.x0)]), radius)
+    rows = max(1, min(M - 1, 10)) if max_cell_rows is None else check_int(max_cell_rows, "max_cell_rows", 1)
+    return radius, rows
+
+
+def _cells(positions, setup, radius, rows):
+    """Each robot's (padded rows, BufferedCell, tol) from the current positions, or None."""
+    if radius == 0:
+        return None
+    from .safety import CELL_TOL, fleet_cells
+
+    padded, buffered = fleet_cells(positions, setup.region, radius, rows)
+    tol = CELL_TOL * setup.region.diameter
+    return [(padded[i], buffered[i], tol) for i in range(len(positions))]
+
+
+def _is_time_varying(density):
+    from ..coverage.time_varying import TimeVaryingDensity
+
+    return isinstance(density, TimeVaryingDensity)
+
+
+def _time_options(density, models, dt, update):
+    """(dt or None, reference_update); dt is None for a static density."""
+    from ..coverage.time_varying import TimeVaryingDensity
+
+    moving = isinstance(density, TimeVaryingDensity)
+    update = ("centroids" if moving else "gate") if update is None else update
+    if not callable(update) and update not in ("gate", "centroids"):
+        raise ValueError(f"reference_update must be 'gate', 'centroids' or a callable, got {update!r}")
+    if dt is None:
+        steps = {getattr(m, "dt", None) or getattr(m, "Ts", None) for m in models}
+        if moving and (None in steps or len(steps) != 1):
+            raise ValueError("a TimeVaryingDensity needs dt (seconds per iteration): the models have "
+                             + ("no sampling time" if None in steps else
+                                f"different sampling times {sorted(steps)}"))
+        dt = steps.pop() if len(steps) == 1 else None
+    if dt is not None:
+        if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)):
+            raise ArgumentTypeError(f"dt must be a real number of seconds, got {type(dt).__name__}")
+        dt = float(dt)
+        if not (np.isfinite(dt) and dt > 0):
+            raise ValueError(f"dt must be positive and finite, got {dt!r}")
+    return (dt if moving or callable(update) else None), update
+
+
+def _scheduled(update, k, dt, p, c):
+    r = np.asarray(update(k, None if dt is None else k * dt, p.copy(), c.copy()), dtype=float)
+    if r.shape != p.shape or not np.all(np.isfinite(r)):
+        raise ValueError(f"reference_update({k}, ...) must return finite ({len(p)}, 2) references, "
+                         f"got shape {r.shape}")
+    return r
 
 
 def _progress_bar(progress, total, initial):
