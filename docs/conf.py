@@ -71,7 +71,7 @@ myst_heading_anchors = 3
 # MPCC_DOCS_NB_EXECUTION=off only for quick local iterations on the text (no outputs then).
 nb_execution_mode = os.environ.get("MPCC_DOCS_NB_EXECUTION", "cache")
 nb_execution_cache_path = str(mpcc_docs.execution_cache(HERE / "_build" / ".jupyter_cache", ROOT / "mpcc"))
-nb_execution_timeout = int(os.environ.get("MPCC_DOCS_TIMEOUT", "60"))   # seconds per cell (slowest ~4 s unloaded)
+nb_execution_timeout = int(os.environ.get("MPCC_DOCS_TIMEOUT", "120"))   # seconds per cell; a whole notebook takes <= 60 s loaded
 nb_execution_raise_on_error = True      # a failing notebook fails the build
 nb_execution_show_tb = True
 nb_execution_excludepatterns = []

@@ -203,7 +203,13 @@ class MovingGaussianMixture(TimeVaryingDensity):
         super().__init__(self._evaluate, name="MovingGaussianMixture")
 
     def means(self, t):
-        """(k, 2) ndarray: the means at time t."""
+        """(k, 2) ndarray: the means at time t.
+
+        Parameters
+        ----------
+        t : float
+            Seconds.
+        """
         t = _check_time(t)
         if self._path is not None:
             mu = np.array(self._path(t), dtype=float)
@@ -225,6 +231,11 @@ class MovingGaussianMixture(TimeVaryingDensity):
 
     def at(self, t):
         """The mixture at time t.
+
+        Parameters
+        ----------
+        t : float
+            Seconds.
 
         Returns
         -------

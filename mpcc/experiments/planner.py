@@ -53,7 +53,13 @@ class PeriodicPlan:
     """Largest move between consecutive instants, ``v_max T / P``."""
 
     def at(self, t):
-        """(M, 2) references at time t (linear between instants, periodic)."""
+        """(M, 2) references at time t (linear between instants, periodic).
+
+        Parameters
+        ----------
+        t : float
+            Seconds.
+        """
         P = len(self.references_)
         s = (float(t) / self.period % 1.0) * P
         j = min(int(np.floor(s)), P - 1)
@@ -61,7 +67,13 @@ class PeriodicPlan:
         return (1 - f) * self.references_[j] + f * self.references_[(j + 1) % P]
 
     def references(self, dt):
-        """A ``reference_update`` callable for :func:`mpcc.simulate_mpcc`: iterate k tracks ``at(k dt)``."""
+        """A ``reference_update`` callable for :func:`mpcc.simulate_mpcc`: iterate k tracks ``at(k dt)``.
+
+        Parameters
+        ----------
+        dt : float
+            Seconds per iteration of Algorithm 1.
+        """
         dt = float(dt)
 
         def update(k, t, positions, centroids):

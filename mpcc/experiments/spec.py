@@ -506,7 +506,7 @@ class RunSpec:
     run_options: dict = dataclasses.field(default_factory=dict)
     """The ``[run]`` table: ``iterations`` (default 100), ``horizon``, ``backend``, ``tol``,
     ``safety_radius``, ``gate_tol``, ``optimal_cost`` and any MPC option
-    (:func:`run_keys` lists what this build accepts)."""
+    (``mpcc.experiments.spec.run_keys()`` lists what this build accepts)."""
     density: dict = None
     """None (uniform) or ``{kind = "gaussian_mixture", means, covariances, weights}``."""
 
@@ -536,7 +536,17 @@ class RunSpec:
 
     @classmethod
     def from_toml(cls, path):
-        """Read and validate a TOML run spec file."""
+        """Read and validate a TOML run spec file.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            The ``.toml`` file.
+
+        Returns
+        -------
+        RunSpec
+        """
         data = _read_toml(path)
         try:
             return cls.from_dict(data)
@@ -559,7 +569,12 @@ class RunSpec:
 
     # -- running ----------------------------------------------------------------
     def build(self, *, run=None):
-        """The region, density, model and x0 the spec describes (a :class:`Setup`).
+        """The region, density, model and x0 the spec describes (a ``Setup``).
+
+        Parameters
+        ----------
+        run : dict, optional
+            Run options overriding the spec's ``[run]`` table.
 
         Raises
         ------
@@ -603,6 +618,13 @@ class RunSpec:
         (``callback``, ``checkpoint``, ...).  The spec is stored in the
         result's ``metadata["spec"]`` (so ``python -m mpcc plot`` can draw the
         density).
+
+        Parameters
+        ----------
+        progress : bool
+            Show a progress bar.
+        **extra
+            Further keyword arguments of :func:`mpcc.simulate_mpcc`.
         """
         setup = self.build()
         result = _simulate()(setup.model, setup.x0, setup.region, density=setup.density,

@@ -455,7 +455,7 @@ class SweepResult:
         (hash of the canonical spec), the parameters (dotted spec keys),
         ``status`` ("done", "failed" or "pending"), ``final_cost``,
         ``initial_cost``, ``updates``, ``solver_failures``, ``iterations``,
-        ``robots``, ``iterations_to_1pct`` (:func:`settling_iteration`),
+        ``robots``, ``iterations_to_1pct`` (``settling_iteration``),
         ``wall_time_s``, ``solve_time_median_ms`` / ``_p95_ms`` / ``_max_ms``, ``backend``,
         ``stop_reason``, ``worker`` and ``error`` (traceback of a failed run).
     specs : list of RunSpec
@@ -488,6 +488,11 @@ class SweepResult:
     def result(self, i):
         """The :class:`mpcc.FleetResult` of run ``i`` (loaded from ``out`` when there).
 
+        Parameters
+        ----------
+        i : int
+            Row of ``table``.
+
         Raises
         ------
         IndexError
@@ -515,6 +520,17 @@ class SweepResult:
         E.g. the fraction of starts reaching the global optimum,
         ``fraction_within(1 / 24, by="run.horizon")``.
 
+        Parameters
+        ----------
+        value : float
+            The target value of ``column``.
+        rtol : float
+            Relative tolerance.
+        column : str
+            A column of ``table``.
+        by : str, optional
+            Group by this column (one fraction per value).
+
         Returns
         -------
         float, or pandas.Series indexed by ``by``
@@ -526,22 +542,58 @@ class SweepResult:
         return hit.groupby(done[by]).mean().rename(f"fraction within {rtol:g} of {value:.6g}")
 
     def plot_distribution(self, column, by, ax=None, **kwargs):
-        """Box and strip plot of ``column`` per value of ``by``; see
-        :func:`mpcc.experiments.sweep_plots.plot_distribution`."""
+        """Box and strip plot of ``column`` per value of ``by``.
+
+        Parameters
+        ----------
+        column, by : str
+            Columns of ``table``.
+        ax : matplotlib Axes, optional
+            Where to draw; None makes a new figure.
+        **kwargs
+            Passed to ``mpcc.experiments.sweep_plots.plot_distribution``.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
         from .sweep_plots import plot_distribution
 
         return plot_distribution(self.table, column, by, ax=ax, **kwargs)
 
     def plot_scaling(self, x, y, ax=None, **kwargs):
-        """``y`` against ``x`` with medians joined; see
-        :func:`mpcc.experiments.sweep_plots.plot_scaling`."""
+        """``y`` against ``x`` with medians joined.
+
+        Parameters
+        ----------
+        x, y : str
+            Columns of ``table``.
+        ax : matplotlib Axes, optional
+            Where to draw; None makes a new figure.
+        **kwargs
+            Passed to ``mpcc.experiments.sweep_plots.plot_scaling``.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
         from .sweep_plots import plot_scaling
 
         return plot_scaling(self.table, x, y, ax=ax, **kwargs)
 
     @classmethod
     def load(cls, out):
-        """Read the sweep last written into ``out`` (its ``sweep.json`` and ``runs.csv``)."""
+        """Read the sweep last written into ``out`` (its ``sweep.json`` and ``runs.csv``).
+
+        Parameters
+        ----------
+        out : str or os.PathLike
+            The sweep's output folder.
+
+        Returns
+        -------
+        SweepResult
+        """
         import pandas as pd
 
         out = pathlib.Path(out)

@@ -228,7 +228,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         by r from every bisector, :func:`mpcc.buffered_voronoi_cells`) computed
         from the current positions, passed as parameters of the built problem;
         the applied step is checked and falls back to a motion that stays in the
-        cell (:mod:`mpcc.fleet.safety`), so robots stay >= 2r apart.  The region
+        cell (``mpcc.fleet.safety``), so robots stay >= 2r apart.  The region
         itself is not shrunk.  0 is the paper's problem exactly.  Robots starting
         closer than 2r raise ValueError naming them.
     dt : float, optional
