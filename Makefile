@@ -4,9 +4,10 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 export OMP_NUM_THREADS ?= 1
-export MPLBACKEND ?= Agg
+# No MPLBACKEND here: the kernels of `make lab`/`make app` must keep the inline backend.
+# Off-screen targets set Agg on their own command line.
 
-.PHONY: venv test lab reproduce bench clean
+.PHONY: venv test test-browser lab reproduce bench clean
 
 venv: $(STAMP)
 
@@ -17,16 +18,23 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 test: $(STAMP)
-	MPCC_FAST=1 $(PY) -m pytest -n 2 --dist loadfile tests --nbmake notebooks
+	MPLBACKEND=Agg MPCC_FAST=1 $(PY) -m pytest -n 2 --dist loadfile tests --ignore=tests/browser --nbmake notebooks
+
+# JupyterLab in headless Chromium (Debian's; MPCC_CHROMIUM overrides the path)
+test-browser: $(STAMP)
+	MPCC_FAST=1 $(PY) -m pytest -p no:cacheprovider -q tests/browser
+
+# as root (containers, CI) Jupyter refuses to start without --allow-root
+ALLOW_ROOT := $(if $(filter 0,$(shell id -u)),--allow-root)
 
 lab: $(STAMP)
-	$(VENV)/bin/jupyter lab notebooks
+	$(VENV)/bin/jupyter lab notebooks $(ALLOW_ROOT)
 
 reproduce: $(STAMP)
-	$(PY) -m mpcc reproduce --out results/paper
+	MPLBACKEND=Agg $(PY) -m mpcc reproduce --out results/paper
 
 bench: $(STAMP)
-	$(PY) -m mpcc bench --out results/bench
+	MPLBACKEND=Agg $(PY) -m mpcc bench --out results/bench
 
 clean:
 	rm -rf $(VENV) results .pytest_cache .hypothesis

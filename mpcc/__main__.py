@@ -67,10 +67,11 @@ def _trajectory_arrays(result):
 
 
 def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, quiet=False):
-    """Run the reproduction and write its files into ``out``; returns the summary dict."""
-    import matplotlib
+    """Run the reproduction and write its files into ``out``; returns the summary dict.
 
-    matplotlib.use("Agg")
+    Never switches the matplotlib backend (a notebook calling this keeps its
+    inline figures); only :func:`main`, the command line, renders off-screen.
+    """
     import matplotlib.pyplot as plt
     import numpy as np
 
@@ -183,6 +184,11 @@ def main(argv=None):
     """
     parser = build_parser()
     args = parser.parse_args(argv)
+    # the command line draws only into files: an off-screen backend, chosen here and
+    # nowhere else (importing mpcc or calling reproduce() leaves a kernel's backend alone)
+    import matplotlib
+
+    matplotlib.use("Agg")
     try:
         if args.command == "reproduce":
             summary = reproduce(args.out, iterations=args.iterations, backend=args.backend,
