@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 test: $(STAMP)
-	MPLBACKEND=Agg MPCC_FAST=1 $(PY) -m pytest -n 2 --dist loadfile tests --ignore=tests/browser --nbmake notebooks
+	MPLBACKEND=Agg MPCC_FAST=1 $(PY) -m pytest -n 2 --dist loadfile --doctest-modules mpcc tests --ignore=tests/browser --nbmake notebooks
 
 # JupyterLab in headless Chromium (Debian's; MPCC_CHROMIUM overrides the path)
 test-browser: $(STAMP)

@@ -1,0 +1,661 @@
+"""Robot models: discrete-time dynamics (2), polytopic constraints (3), the bicycle (7).
+
+A :class:`Model` holds a discrete-time map ``x+ = f(x, u)`` written with CasADi
+operations, the position selector ``C`` of eq. (2), the state and input polytopes
+``X = {x : A_x x <= b_x}`` and ``U = {u : A_u u <= b_u}`` of eq. (3) and, where
+known, an explicit parametrisation of its steady states ``(x_bar, u_bar) =
+g(r, s)`` (Assumption 2(1)) with ``C x_bar = r`` and ``s`` a vector of free
+parameters in a box.  The tracking MPC (problem (4)) uses that parametrisation
+instead of the equality ``x_bar = f(x_bar, u_bar)`` of (4h), which is
+rank-deficient for the bicycle (every state at rest is an equilibrium).
+
+Three robots are provided: :class:`Bicycle` (eq. (7) with the Section 6
+constraints), :class:`Unicycle` and the holonomic :class:`DragDoubleIntegrator`
+(whose linearisation at rest is stabilisable, so Algorithm 2 applies).
+:func:`check_position_invariance` checks Assumption 1 numerically.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .._casadi import ThreadLocalBuffered
+from .._validate import ArgumentTypeError, as_matrix, as_vector, check_int, check_positive
+
+__all__ = [
+    "Bicycle",
+    "DragDoubleIntegrator",
+    "Model",
+    "Unicycle",
+    "box_polytope",
+    "check_position_invariance",
+]
+
+_CASADI_TYPES = (ca.SX, ca.MX)
+
+
+def _is_symbolic(*args):
+    return any(isinstance(a, _CASADI_TYPES) for a in args)
+
+
+def _as_matrix(value, name, cols=None):
+    return as_matrix(value, name, cols=cols)
+
+
+def _as_vector(value, name, size=None, allow_inf=False):
+    if np.ndim(value) > 1:
+        raise ValueError(f"{name} must be a 1-D array, got shape {np.shape(value)}")
+    return as_vector(value, name, size=size, allow_inf=allow_inf)
+
+
+def box_polytope(lower, upper, names=None):
+    """Half-space form ``A z <= b`` of the box ``lower <= z <= upper``.
+
+    Infinite bounds are dropped, so a coordinate bounded on one side only gets
+    one row.
+
+    Parameters
+    ----------
+    lower, upper : (n,) array_like
+        Bounds, ``-inf``/``inf`` allowed; ``lower <= upper`` is required.
+    names : sequence of str, optional
+        Coordinate names used for the row labels.
+
+    Returns
+    -------
+    A : (m, n) ndarray
+    b : (m,) ndarray
+    labels : list of str
+        One label per row, e.g. ``"theta <= 3.14159"``.
+
+    Examples
+    --------
+    >>> A, b, labels = box_polytope([-1, -np.inf], [1, 2], names=["v", "w"])
+    >>> A.tolist(), b.tolist(), labels
+    ([[1.0, 0.0], [-1.0, 0.0], [0.0, 1.0]], [1.0, 1.0, 2.0], ['v <= 1', 'v >= -1', 'w <= 2'])
+    """
+    lower = _as_vector(lower, "lower", allow_inf=True)
+    upper = _as_vector(upper, "upper", size=lower.size, allow_inf=True)
+    n = lower.size
+    names = list(names) if names is not None else [f"z[{i}]" for i in range(n)]
+    if len(names) != n:
+        raise ValueError(f"names must have {n} entries, got {len(names)}")
+    bad = np.flatnonzero(lower > upper)
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f"box bound {names[i]}: lower {lower[i]} > upper {upper[i]}")
+    rows, rhs, labels = [], [], []
+    for i in range(n):
+        e = np.zeros(n)
+        e[i] = 1.0
+        if np.isfinite(upper[i]):
+            rows.append(e)
+            rhs.append(upper[i])
+            labels.append(f"{names[i]} <= {upper[i]:.6g}")
+        if np.isfinite(lower[i]):
+            rows.append(0.0 - e)  # 0.0 - e avoids -0.0 entries
+            rhs.append(-lower[i])
+            labels.append(f"{names[i]} >= {lower[i]:.6g}")
+    A = np.array(rows, dtype=float).reshape(len(rows), n)
+    return A, np.array(rhs, dtype=float), labels
+
+
+class Model:
+    """A discrete-time robot ``x+ = f(x, u)`` with position ``p = C x`` (eq. (2), (3)).
+
+    Parameters
+    ----------
+    f : callable
+        ``f(x, u)`` written with CasADi operations (``ca.cos``, ``ca.vertcat``...),
+        returning an ``(nx,)`` or ``(nx, 1)`` expression.  It is traced once on
+        CasADi ``SX`` symbols; numeric calls go through the traced function.
+    nx, nu : int
+        State and input sizes.
+    C : (n_pos, nx) array_like, optional
+        Position selector, ``p = C x``.  None for dynamics without a position
+        (:meth:`from_function`); such a model cannot join a fleet.
+    A_x, b_x : (m_x, nx), (m_x,) array_like, optional
+        State polytope ``A_x x <= b_x`` (default: unconstrained).
+    A_u, b_u : (m_u, nu), (m_u,) array_like, optional
+        Input polytope ``A_u u <= b_u`` (default: unconstrained).
+    steady_state : callable, optional
+        Explicit steady-state parametrisation ``(x_bar, u_bar) = steady_state(r, s)``
+        with ``r`` of size p and ``s`` of size ``n_steady``, written with CasADi
+        operations.  It must satisfy ``C x_bar = r`` and ``f(x_bar, u_bar) = x_bar``
+        (both are checked numerically at construction).  Without it the MPC
+        falls back to the implicit equality ``x_bar = f(x_bar, u_bar)``.
+    n_steady : int
+        Number of free steady-state parameters s.
+    steady_lower, steady_upper : (n_steady,) array_like, optional
+        Box on s (default unbounded).
+    name : str
+    state_names, input_names : sequence of str, optional
+    state_labels, input_labels : sequence of str, optional
+        One label per constraint row, used in error messages.
+
+    Attributes
+    ----------
+    nx, nu : int
+        State and input sizes.
+    n_pos : int
+        Size of the position ``p = C x`` (2 for a planar robot; 0 for a model without one).
+    C : (p, nx) ndarray
+    A_x, b_x, A_u, b_u : ndarray
+    function : casadi.Function
+        ``f`` traced on SX, ``(x, u) -> x+``.
+    region : ConvexPolygon or None
+        The region added to the state constraints by :meth:`with_region`.
+
+    Notes
+    -----
+    Models pickle (the traced CasADi functions carry the dynamics), so they can
+    be sent to worker processes.
+    """
+
+    # default smoothing eps of TrackingMPC's norm target cost for this model
+    mpc_norm_epsilon = 1e-5
+
+    def __init__(self, f, nx, nu, C, A_x=None, b_x=None, A_u=None, b_u=None,
+                 steady_state=None, n_steady=0, steady_lower=None, steady_upper=None,
+                 name="model", state_names=None, input_names=None,
+                 state_labels=None, input_labels=None):
+        if not callable(f):
+            raise ArgumentTypeError(f"f must be callable f(x, u), got {type(f).__name__}")
+        for label, val in (("nx", nx), ("nu", nu), ("n_steady", n_steady)):
+            if isinstance(val, bool) or int(val) != val or val < (0 if label == "n_steady" else 1):
+                raise ValueError(f"{label} must be a {'non-negative' if label == 'n_steady' else 'positive'} integer, got {val!r}")
+        self.nx, self.nu, self.n_steady = int(nx), int(nu), int(n_steady)
+        self.name = str(name)
+        self.state_names = self._names(state_names, self.nx, "x", "state_names")
+        self.input_names = self._names(input_names, self.nu, "u", "input_names")
+        self.region = None  # the polygon added by with_region, if any
+        self.C = np.zeros((0, self.nx)) if C is None else _as_matrix(C, "C", cols=self.nx)
+        self.n_pos = self.C.shape[0]
+        self.A_x, self.b_x, self.state_labels = self._polytope(A_x, b_x, self.nx, "A_x", "b_x", state_labels)
+        self.A_u, self.b_u, self.input_labels = self._polytope(A_u, b_u, self.nu, "A_u", "b_u", input_labels)
+        xs, us = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu)
+        try:
+            fx = ca.vec(ca.SX(f(xs, us)))
+        except Exception as exc:  # a user f that cannot be traced is a usage error
+            raise ValueError(f"f(x, u) could not be evaluated on CasADi symbols: {exc}") from exc
+        if fx.numel() != self.nx:
+            raise ValueError(f"f(x, u) returns {fx.numel()} entries, expected nx = {self.nx} "
+                             f"(f must return nx = {self.nx} values)")
+        self.function = ca.Function(f"{self.name}_f", [xs, us], [fx], ["x", "u"], ["x_next"])
+        self._evaluator = ThreadLocalBuffered(self.function)
+        if steady_state is None:
+            if self.n_steady:
+                raise ValueError("n_steady > 0 given without a steady_state parametrisation")
+            self.steady_lower = np.zeros(0)
+            self.steady_upper = np.zeros(0)
+            self.steady_function = None
+        else:
+            if not callable(steady_state):
+                raise ValueError("steady_state must be callable steady_state(r, s)")
+            lo = np.full(self.n_steady, -np.inf) if steady_lower is None else steady_lower
+            hi = np.full(self.n_steady, np.inf) if steady_upper is None else steady_upper
+            self.steady_lower = _as_vector(lo, "steady_lower", self.n_steady, allow_inf=True)
+            self.steady_upper = _as_vector(hi, "steady_upper", self.n_steady, allow_inf=True)
+            if np.any(self.steady_lower > self.steady_upper):
+                raise ValueError("steady_lower must not exceed steady_upper")
+            rs, ss = ca.SX.sym("r", self.n_pos), ca.SX.sym("s", self.n_steady)
+            try:
+                xb, ub = steady_state(rs, ss)
+            except Exception as exc:
+                raise ValueError(f"steady_state(r, s) could not be evaluated on CasADi symbols: {exc}") from exc
+            xb, ub = ca.vec(ca.SX(xb)), ca.vec(ca.SX(ub))
+            if xb.numel() != self.nx or ub.numel() != self.nu:
+                raise ValueError(f"steady_state(r, s) must return (x_bar (nx={self.nx}), u_bar (nu={self.nu})), "
+                                 f"got sizes {xb.numel()}, {ub.numel()}")
+            self.steady_function = ca.Function(f"{self.name}_steady", [rs, ss], [xb, ub],
+                                               ["r", "s"], ["x_bar", "u_bar"])
+            self._check_steady_parametrisation()
+
+    @classmethod
+    def from_function(cls, f, nx, nu, name="f"):
+        """A model of plain dynamics ``x+ = f(x, u)`` without position or constraints.
+
+        What :func:`mpcc.terminal_ingredients` and friends wrap a plain callable in.
+
+        Parameters
+        ----------
+        f : callable
+            ``f(x, u)`` written with CasADi operations.
+        nx, nu : int
+            State and input sizes.
+        name : str
+
+        Returns
+        -------
+        Model
+        """
+        return cls(f, nx, nu, None, name=name)
+
+    # ----------------------------------------------------------------- helpers
+    @staticmethod
+    def _names(names, n, prefix, label):
+        if names is None:
+            return [f"{prefix}[{i}]" for i in range(n)]
+        names = [str(s) for s in names]
+        if len(names) != n:
+            raise ValueError(f"{label} must have {n} entries, got {len(names)}")
+        return names
+
+    @staticmethod
+    def _polytope(A, b, n, nameA, nameb, labels):
+        if A is None and b is None:
+            return np.zeros((0, n)), np.zeros(0), []
+        if A is None or b is None:
+            raise ValueError(f"{nameA} and {nameb} must be given together")
+        A = _as_matrix(A, nameA, cols=n)
+        b = _as_vector(b, nameb, size=A.shape[0])
+        if labels is None:
+            labels = [f"{nameA} row {j}" for j in range(A.shape[0])]
+        labels = list(labels)
+        if len(labels) != A.shape[0]:
+            raise ValueError(f"{len(labels)} labels given for {A.shape[0]} rows of {nameA}")
+        return A, b, labels
+
+    def _check_steady_parametrisation(self):
+        rng = np.random.default_rng(0)
+        lo = np.where(np.isfinite(self.steady_lower), self.steady_lower, -1.0)
+        hi = np.where(np.isfinite(self.steady_upper), self.steady_upper, 1.0)
+        for _ in range(5):
+            r = rng.uniform(-1.0, 1.0, self.n_pos)
+            s = rng.uniform(lo, hi) if self.n_steady else np.zeros(0)
+            xb, ub = self.steady_state(r, s)
+            if not np.allclose(self.C @ xb, r, rtol=0, atol=1e-9):
+                raise ValueError(f"steady_state(r, s) does not satisfy C x_bar = r at r={r}, s={s}")
+            res = np.max(np.abs(self.step(xb, ub) - xb))
+            if res > 1e-9:
+                raise ValueError(f"steady_state(r, s) is not a steady state at r={r}, s={s}: "
+                                 f"|f(x_bar, u_bar) - x_bar| = {res:.3g}")
+
+    def _vec(self, value, n, name):
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (n,):
+            raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            i = int(np.flatnonzero(~np.isfinite(arr))[0])
+            raise ValueError(f"{name} has non-finite entry {i}")
+        return arr
+
+    # ----------------------------------------------------------------- dynamics
+    def f(self, x, u):
+        """Evaluate ``x+ = f(x, u)``.
+
+        Parameters
+        ----------
+        x : (nx,) ndarray or CasADi expression
+        u : (nu,) ndarray or CasADi expression
+
+        Returns
+        -------
+        (nx,) ndarray for numeric arguments, a CasADi ``(nx, 1)`` expression otherwise.
+        """
+        if _is_symbolic(x, u):
+            return self.function(x, u)
+        return self.step(x, u)
+
+    def step(self, x, u):
+        """One step of the dynamics on floats, ``(nx,)`` in, ``(nx,)`` out.
+
+        Evaluated through the traced CasADi function, so it is the very same
+        arithmetic the MPC predicts with.
+        """
+        x = self._vec(x, self.nx, "x")
+        u = self._vec(u, self.nu, "u")
+        # a buffered evaluation: a plain Function call converts each NumPy argument
+        # to DM, ~0.1 ms per step, a tenth of a warm solve (see mpcc._casadi)
+        return self._evaluator(x, u)[0]
+
+    def simulate(self, x0, inputs):
+        """Roll the dynamics out, ``inputs (K, nu) -> states (K+1, nx)``."""
+        inputs = np.asarray(inputs, dtype=float)
+        if inputs.ndim != 2 or inputs.shape[1] != self.nu:
+            raise ValueError(f"inputs must have shape (K, {self.nu}), got {inputs.shape}")
+        states = [self._vec(x0, self.nx, "x0")]
+        for u in inputs:
+            states.append(self.step(states[-1], u))
+        return np.array(states)
+
+    def steady_state(self, r, s=None):
+        """Steady state ``(x_bar, u_bar)`` for position ``r`` and parameters ``s``.
+
+        Parameters
+        ----------
+        r : (p,) ndarray or CasADi expression
+        s : (n_steady,) ndarray or CasADi expression, optional (empty by default)
+
+        Returns
+        -------
+        x_bar : (nx,), u_bar : (nu,)
+        """
+        if self.steady_function is None:
+            raise ValueError(f"model {self.name!r} has no explicit steady-state parametrisation")
+        if s is None:
+            s = np.zeros(0)
+        if _is_symbolic(r, s):
+            xb, ub = self.steady_function(r, s)
+            return xb, ub
+        r = self._vec(r, self.n_pos, "r")
+        s = self._vec(s, self.n_steady, "s")
+        xb, ub = self.steady_function(r, s)
+        return np.asarray(xb, float).reshape(self.nx), np.asarray(ub, float).reshape(self.nu)
+
+    # --------------------------------------------------------------- constraints
+    def with_region(self, region):
+        """Copy of the model with the position constraint ``C x in region`` added.
+
+        Parameters
+        ----------
+        region : object with ``halfspaces() -> (A (n, p), b (n,))``
+            E.g. :class:`mpcc.ConvexPolygon`; region = {q : A q <= b}.
+        """
+        if not hasattr(region, "halfspaces"):
+            raise ValueError("region must provide halfspaces() -> (A, b), e.g. a ConvexPolygon")
+        A, b = region.halfspaces()
+        A = _as_matrix(A, "region A", cols=self.n_pos)
+        b = _as_vector(b, "region b", size=A.shape[0])
+        new = object.__new__(type(self))
+        new.__dict__.update(self.__dict__)
+        new.A_x = np.vstack([self.A_x, A @ self.C])
+        new.b_x = np.concatenate([self.b_x, b])
+        new.state_labels = self.state_labels + [f"region facet {j}" for j in range(A.shape[0])]
+        new.region = region
+        return new
+
+    def _residual(self, A, b, z, n, name):
+        z = np.asarray(z, dtype=float)
+        if z.shape[-1:] != (n,):
+            raise ValueError(f"{name} must have last dimension {n}, got shape {z.shape}")
+        if A.shape[0] == 0:
+            return np.zeros(z.shape[:-1])
+        return np.max(np.maximum(z @ A.T - b, 0.0), axis=-1)
+
+    def state_violation(self, x):
+        """Largest violation ``max(A_x x - b_x, 0)``; ``(..., nx) -> (...)`` (a float for one state)."""
+        v = self._residual(self.A_x, self.b_x, x, self.nx, "x")
+        return float(v) if np.ndim(v) == 0 else v
+
+    def input_violation(self, u):
+        """Largest violation ``max(A_u u - b_u, 0)``; ``(..., nu) -> (...)`` (a float for one input)."""
+        v = self._residual(self.A_u, self.b_u, u, self.nu, "u")
+        return float(v) if np.ndim(v) == 0 else v
+
+    def validate_state(self, x, name="x0", tol=1e-9):
+        """Return ``x`` as a float array, or raise ``ValueError`` naming the violated row.
+
+        Parameters
+        ----------
+        x : (nx,) array_like
+        name : str
+            Used in the message (e.g. ``"x0 of robot 3"``).
+        tol : float
+            Allowed violation of ``A_x x <= b_x``.
+        """
+        return self._check_rows(self.A_x, self.b_x, self.state_labels, self._vec(x, self.nx, name),
+                                name, "state", tol)
+
+    def validate_input(self, u, name="u", tol=1e-9):
+        """Input counterpart of :meth:`validate_state`."""
+        return self._check_rows(self.A_u, self.b_u, self.input_labels, self._vec(u, self.nu, name),
+                                name, "input", tol)
+
+    @staticmethod
+    def _check_rows(A, b, labels, z, name, kind, tol):
+        if A.shape[0]:
+            excess = A @ z - b
+            j = int(np.argmax(excess))
+            if excess[j] > tol:
+                raise ValueError(f"{name} = {np.array2string(z, precision=6)} violates {kind} constraint "
+                                 f"row {j} ({labels[j]}) by {excess[j]:.3g}")
+        return z
+
+    def __repr__(self):
+        return (f"{type(self).__name__}(name={self.name!r}, nx={self.nx}, nu={self.nu}, "
+                f"state rows={self.A_x.shape[0]}, input rows={self.A_u.shape[0]}, n_steady={self.n_steady})")
+
+
+def _selector(nx, p=2):
+    C = np.zeros((p, nx))
+    C[:, :p] = np.eye(p)
+    return C
+
+
+class Bicycle(Model):
+    """The paper's bicycle, eq. (7), explicit Euler, with the Section 6 constraints.
+
+    ``x = (px, py, theta, gamma)``, ``u = (v, delta)``::
+
+        px+    = px + Ts cos(theta) v
+        py+    = py + Ts sin(theta) v
+        theta+ = theta + Ts tan(gamma) v / L
+        gamma+ = gamma + Ts delta
+
+    Constraints ``|theta| <= pi``, ``|gamma| <= pi/2.1``, ``|v| <= v_max``,
+    ``|delta| <= delta_max``; the position constraint comes from the region
+    (:meth:`Model.with_region`).  Every state at rest is an equilibrium with
+    ``u = 0``, so the steady states are ``x_bar = (r, theta, gamma)``,
+    ``u_bar = 0`` with ``s = (theta, gamma)`` in their boxes.
+
+    Parameters
+    ----------
+    Ts : float
+        Sampling time [s] (0.1 in the paper).
+    L : float
+        Wheelbase (0.005 in the paper).
+    gamma_max, theta_max, v_max, delta_max : float
+        Bounds (pi/2.1, pi, 1, 1 in the paper).
+    """
+
+    def __init__(self, Ts=0.1, L=0.005, gamma_max=math.pi / 2.1, theta_max=math.pi,
+                 v_max=1.0, delta_max=1.0):
+        self.Ts, self.L = check_positive(Ts, "Ts"), check_positive(L, "L")
+        gamma_max = check_positive(gamma_max, "gamma_max")
+        if gamma_max >= math.pi / 2:
+            raise ValueError(f"gamma_max must be below pi/2 (tan is unbounded there), got {gamma_max}")
+        theta_max = check_positive(theta_max, "theta_max")
+        v_max, delta_max = check_positive(v_max, "v_max"), check_positive(delta_max, "delta_max")
+        self.gamma_max, self.theta_max, self.v_max, self.delta_max = gamma_max, theta_max, v_max, delta_max
+        Ts_, L_ = self.Ts, self.L
+
+        def f(x, u):
+            return ca.vertcat(x[0] + Ts_ * ca.cos(x[2]) * u[0],
+                              x[1] + Ts_ * ca.sin(x[2]) * u[0],
+                              x[2] + Ts_ * ca.tan(x[3]) * u[0] / L_,
+                              x[3] + Ts_ * u[1])
+
+        def steady(r, s):
+            return ca.vertcat(r[0], r[1], s[0], s[1]), ca.SX.zeros(2)
+
+        names = ["px", "py", "theta", "gamma"]
+        A_x, b_x, lx = box_polytope([-np.inf, -np.inf, -theta_max, -gamma_max],
+                                    [np.inf, np.inf, theta_max, gamma_max], names)
+        A_u, b_u, lu = box_polytope([-v_max, -delta_max], [v_max, delta_max], ["v", "delta"])
+        super().__init__(f, 4, 2, _selector(4), A_x, b_x, A_u, b_u, steady_state=steady,
+                         n_steady=2, steady_lower=[-theta_max, -gamma_max],
+                         steady_upper=[theta_max, gamma_max], name="bicycle",
+                         state_names=names, input_names=["v", "delta"],
+                         state_labels=lx, input_labels=lu)
+
+
+    def limits(self):
+        """The bounds a motion is measured against: ``{"speed", "steering", "steering_rate"}``.
+
+        Returns
+        -------
+        dict of str -> float
+            |v| <= v_max, |gamma| <= gamma_max, |delta| <= delta_max (the turn rate has
+            no bound of its own).
+        """
+        return {"speed": self.v_max, "steering": self.gamma_max, "steering_rate": self.delta_max}
+
+
+class Unicycle(Model):
+    """Unicycle, explicit Euler: ``x = (px, py, theta)``, ``u = (v, omega)``.
+
+    ``px+ = px + Ts cos(theta) v``, ``py+ = py + Ts sin(theta) v``,
+    ``theta+ = theta + Ts omega``; ``|theta| <= theta_max``, ``|v| <= v_max``,
+    ``|omega| <= omega_max``.  Steady states ``x_bar = (r, theta)``, ``u_bar = 0``.
+
+    Parameters
+    ----------
+    Ts, v_max, omega_max, theta_max : float
+    """
+
+    def __init__(self, Ts=0.1, v_max=1.0, omega_max=2.0, theta_max=math.pi):
+        self.Ts = check_positive(Ts, "Ts")
+        v_max, omega_max = check_positive(v_max, "v_max"), check_positive(omega_max, "omega_max")
+        theta_max = check_positive(theta_max, "theta_max")
+        Ts_ = self.Ts
+
+        def f(x, u):
+            return ca.vertcat(x[0] + Ts_ * ca.cos(x[2]) * u[0],
+                              x[1] + Ts_ * ca.sin(x[2]) * u[0],
+                              x[2] + Ts_ * u[1])
+
+        def steady(r, s):
+            return ca.vertcat(r[0], r[1], s[0]), ca.SX.zeros(2)
+
+        names = ["px", "py", "theta"]
+        A_x, b_x, lx = box_polytope([-np.inf, -np.inf, -theta_max], [np.inf, np.inf, theta_max], names)
+        A_u, b_u, lu = box_polytope([-v_max, -omega_max], [v_max, omega_max], ["v", "omega"])
+        super().__init__(f, 3, 2, _selector(3), A_x, b_x, A_u, b_u, steady_state=steady,
+                         n_steady=1, steady_lower=[-theta_max], steady_upper=[theta_max],
+                         name="unicycle", state_names=names, input_names=["v", "omega"],
+                         state_labels=lx, input_labels=lu)
+
+
+class DragDoubleIntegrator(Model):
+    """Holonomic planar robot with quadratic (per-axis) drag, explicit Euler.
+
+    ``x = (px, py, vx, vy)``, ``u = (ax, ay)``::
+
+        p+ = p + Ts v
+        v+ = v + Ts (u - drag * v * |v|)      (componentwise)
+
+    The drag term is quadratic, so its Jacobian vanishes at rest: the
+    linearisation there is the (stabilisable) double integrator and
+    Algorithm 2 applies, with a genuinely nonlinear remainder.  Boxes
+    ``|v_i| <= v_max``, ``|a_i| <= a_max``.  Steady states ``x_bar = (r, 0, 0)``,
+    ``u_bar = 0`` (no free parameter).
+
+    :class:`mpcc.TrackingMPC` smooths its norm target cost with eps = 1e-3 for
+    this model by default (``mpc_norm_epsilon``) instead of the 1e-5 of the
+    other models.
+
+    Parameters
+    ----------
+    Ts : float
+        Sampling time [s].
+    drag : float
+        Quadratic drag coefficient (>= 0).
+    v_max, a_max : float
+    """
+
+    # TrackingMPC's default smoothing of the norm target cost for this model: the
+    # holonomic robot's optimum sits on the norm's kink, where 1e-5 stalled IPOPT
+    # (see TrackingMPC, norm_epsilon)
+    mpc_norm_epsilon = 1e-3
+
+    def __init__(self, Ts=0.1, drag=0.5, v_max=1.0, a_max=1.0):
+        self.Ts = check_positive(Ts, "Ts")
+        drag = float(drag)
+        if not (math.isfinite(drag) and drag >= 0):
+            raise ValueError(f"drag must be a non-negative finite number, got {drag!r}")
+        self.drag = drag
+        v_max, a_max = check_positive(v_max, "v_max"), check_positive(a_max, "a_max")
+        Ts_ = self.Ts
+
+        def f(x, u):
+            return ca.vertcat(x[0] + Ts_ * x[2],
+                              x[1] + Ts_ * x[3],
+                              x[2] + Ts_ * (u[0] - drag * x[2] * ca.fabs(x[2])),
+                              x[3] + Ts_ * (u[1] - drag * x[3] * ca.fabs(x[3])))
+
+        def steady(r, s):
+            return ca.vertcat(r[0], r[1], 0, 0), ca.SX.zeros(2)
+
+        names = ["px", "py", "vx", "vy"]
+        A_x, b_x, lx = box_polytope([-np.inf, -np.inf, -v_max, -v_max], [np.inf, np.inf, v_max, v_max], names)
+        A_u, b_u, lu = box_polytope([-a_max, -a_max], [a_max, a_max], ["ax", "ay"])
+        super().__init__(f, 4, 2, _selector(4), A_x, b_x, A_u, b_u, steady_state=steady,
+                         n_steady=0, name="drag_double_integrator", state_names=names,
+                         input_names=["ax", "ay"], state_labels=lx, input_labels=lu)
+
+
+@dataclass(frozen=True)
+class InvarianceCheck:
+    """The verdict of :func:`check_position_invariance` on Assumption 1."""
+
+    holds: bool
+    """The residual is at most the tolerance."""
+    residual: float
+    """Largest relative residual over the samples."""
+    samples: int
+    """Number of sampled (state, input, shift) triples."""
+
+    def __bool__(self):
+        return self.holds
+
+
+def check_position_invariance(model, samples=200, scale=1.0, seed=0, tol=1e-12):
+    """Numerical check of Assumption 1: ``f(x + psi(p), u) = f(x, u) + psi(p)``.
+
+    ``psi(p) = C^+ p`` (for a selector C this is the paper's ``[p' 0 ... 0]'``).
+    States and inputs are drawn uniformly in the finite parts of the model's
+    bounding boxes (``[-scale, scale]`` where a coordinate is unbounded),
+    shifts ``p`` uniformly in ``[-10 scale, 10 scale]^p``.
+
+    Parameters
+    ----------
+    model : Model
+    samples : int
+    scale : float
+    seed : int
+
+    tol : float
+        The residual below which Assumption 1 counts as holding.
+
+    Returns
+    -------
+    InvarianceCheck
+        ``.residual``: ``max |f(x + psi(p), u) - f(x, u) - psi(p)|`` over the samples,
+        relative to ``1 + |p|_inf`` (so round-off of large shifts does not count): ~1e-16
+        for a position-invariant model, O(1) otherwise; ``.holds``: ``residual <= tol``.
+    """
+    if not isinstance(model, Model):
+        raise ValueError("model must be an mpcc.Model")
+    samples = check_int(samples, "samples", 1)
+    scale = check_positive(scale, "scale")
+    rng = np.random.default_rng(seed)
+    psi = np.linalg.pinv(model.C)
+
+    def box(A, b, n):
+        lo, hi = np.full(n, -scale), np.full(n, scale)
+        for a, bj in zip(A, b):
+            nz = np.flatnonzero(a)
+            if nz.size == 1:
+                i = nz[0]
+                bound = bj / a[i]
+                if a[i] > 0:
+                    hi[i] = min(hi[i], bound) if np.isfinite(hi[i]) else bound
+                else:
+                    lo[i] = max(lo[i], bound)
+        return lo, np.maximum(hi, lo)
+
+    xlo, xhi = box(model.A_x, model.b_x, model.nx)
+    ulo, uhi = box(model.A_u, model.b_u, model.nu)
+    worst = 0.0
+    for _ in range(int(samples)):
+        x, u = rng.uniform(xlo, xhi), rng.uniform(ulo, uhi)
+        p = rng.uniform(-10 * scale, 10 * scale, model.n_pos)
+        lhs = model.step(x + psi @ p, u)
+        rhs = model.step(x, u) + psi @ p
+        worst = max(worst, float(np.max(np.abs(lhs - rhs))) / (1.0 + np.max(np.abs(p))))
+    return InvarianceCheck(holds=worst <= tol, residual=worst, samples=int(samples))
