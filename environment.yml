@@ -19,6 +19,9 @@ dependencies:
   - nbmake>=1.5
   - hypothesis>=6.80
   - pytest-xdist>=3.3
+  - playwright>=1.40       # browser suite; drives the system Chromium, never downloads one
+  - voila>=0.5
+  - pillow>=9
   - numpydoc>=1.6
   # dev extra
   - pyinstrument>=4.6

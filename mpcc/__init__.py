@@ -85,6 +85,8 @@ _EXPORTS = {
     "plot_solve_times": "viz.mpc",
     "MPCTuningPanel": "viz.mpc",
     "fleet_explorer": "viz.widgets",
+    "animate_fleet": "viz.animation",
+    "FleetAnimation": "viz.animation",
     "rerun_panel": "viz.widgets",
 }
 

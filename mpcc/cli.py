@@ -51,6 +51,7 @@ def build_parser():
     rep.add_argument("--max-solver-iterations", type=_positive_int, default=None,
                      help="cap the solver's iterations (fault injection)")
     rep.add_argument("--quiet", action="store_true", help="no progress bar")
+    rep.add_argument("--animate", action="store_true", help="also write the run as fig_anim.gif")
     bench = sub.add_parser("bench", help="run benchmarks/bench_*.py and write bench.json")
     bench.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
     bench.add_argument("--benchmarks", type=pathlib.Path, default=None,
@@ -66,7 +67,8 @@ def _trajectory_arrays(result):
     return {n: getattr(result, n) for n in names}
 
 
-def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, quiet=False):
+def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, quiet=False,
+              animate=False):
     """Run the reproduction and write its files into ``out``; returns the summary dict."""
     import matplotlib.pyplot as plt
     import numpy as np
@@ -91,6 +93,8 @@ def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, qui
     for name, fig in zip(("fig1.png", "fig2.png", "fig3.png"), paper_figures(result)):
         fig.savefig(out / name, dpi=120)
         plt.close(fig)
+    if animate:
+        result.animate(out / "fig_anim.gif")
     tmp = out / ".summary.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2) + "\n")
     os.replace(tmp, out / "summary.json")
@@ -187,7 +191,8 @@ def main(argv=None):
     try:
         if args.command == "reproduce":
             summary = reproduce(args.out, iterations=args.iterations, backend=args.backend,
-                                max_solver_iterations=args.max_solver_iterations, quiet=args.quiet)
+                                max_solver_iterations=args.max_solver_iterations, quiet=args.quiet,
+                                animate=args.animate)
             if not args.quiet:
                 keys = ("iterations", "final_cost", "optimal_cost", "max_distance_to_centroid",
                         "updates", "solver_failures", "max_constraint_violation", "wall_time_s",

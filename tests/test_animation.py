@@ -97,3 +97,12 @@ def test_colours_do_not_repeat_beyond_ten_robots():
         assert len({tuple(np.round(row, 6)) for row in c}) == n
     with pytest.raises(ValueError):
         robot_colors(-1)
+
+
+def test_reproduce_animate_writes_the_gif(tmp_path):
+    from mpcc.cli import main
+
+    assert main(["reproduce", "--out", str(tmp_path), "--iterations", "2", "--backend", "ipopt",
+                 "--quiet", "--animate"]) == 0
+    gif = Image.open(tmp_path / "fig_anim.gif")
+    assert gif.n_frames == 3  # iterates 0, 1, 2 (fewer than the frame budget)

@@ -28,7 +28,7 @@ def test_import_and_reproduce_keep_the_kernel_backend(tmp_path):
     code = textwrap.dedent(f"""
         import matplotlib
         import mpcc
-        from mpcc import __main__ as cli
+        from mpcc import cli
         for name in dir(mpcc):
             getattr(mpcc, name, None)          # resolve every lazy export
         assert matplotlib.get_backend() == {INLINE!r}, matplotlib.get_backend()

@@ -160,6 +160,14 @@ class FleetResult:
 
         return plot_trajectories(self, ax=ax, density=density)
 
+    def animate(self, path=None, frames=None, density=None, **kwargs):
+        """Cells, robots, centroids and trails over the iterations (a notebook shows a player);
+        ``path`` ending in ``.gif`` or ``.mp4`` also writes a file.  See
+        :func:`mpcc.viz.animation.animate_fleet` for ``frames`` and the other options."""
+        from ..viz.animation import animate_fleet
+
+        return animate_fleet(self, path=path, frames=frames, density=density, **kwargs)
+
     # -- persistence ----------------------------------------------------------
     def _arrays(self) -> dict:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name != "metadata"}

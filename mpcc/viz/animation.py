@@ -64,6 +64,16 @@ def _frame_indices(K, frames):
 class FleetAnimation:
     """A fleet run as an animation.
 
+    Parameters
+    ----------
+    animation : matplotlib.animation.FuncAnimation
+    figure : matplotlib.figure.Figure
+        The figure it draws on.
+    frames : (F,) ndarray of int
+        The iterates shown, in order.
+    fps : float
+        Frames per second.
+
     Attributes
     ----------
     animation : matplotlib.animation.FuncAnimation
@@ -101,13 +111,22 @@ class FleetAnimation:
         path.parent.mkdir(parents=True, exist_ok=True)
         tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
         self.animation.save(str(tmp), writer=writer, dpi=dpi)
+        self._rendered()
         os.replace(tmp, path)
         self.path = path
         return path
 
     def to_jshtml(self):
         """The interactive HTML/JavaScript player (what a notebook shows)."""
-        return self.animation.to_jshtml(fps=self.fps)
+        html = self.animation.to_jshtml(fps=self.fps)
+        self._rendered()
+        return html
+
+    def _rendered(self):
+        # matplotlib warns on deletion of an animation it never showed in a GUI window; one
+        # rendered to a file or to HTML has been shown (the warning would land on a
+        # notebook's stderr)
+        self.animation._draw_was_started = True
 
     def _repr_html_(self):
         return self.to_jshtml()

@@ -9,6 +9,8 @@ instead of raising, so it also runs non-interactively (call ``update()`` once).
 
 from __future__ import annotations
 
+import html
+
 import numpy as np
 
 from ..control.mpc import ClosedLoop, TrackingMPC, closed_loop
@@ -49,10 +51,13 @@ def plot_closed_loop(result, model, predictions_every=5, ax=None):
     for k, sol in enumerate(result.solutions):
         if predictions_every and k % int(predictions_every) == 0:
             p = sol.x_pred @ C.T
-            ax.plot(p[:, 0], p[:, 1], "--", color="tab:orange", lw=0.8, alpha=0.8,
+            # drawn above the applied path (zorder), else the first steps, where the two
+            # coincide, hide the prediction entirely
+            ax.plot(p[:, 0], p[:, 1], "--", color="tab:orange", lw=1.3, alpha=0.95, zorder=4,
                     label="predicted" if k == 0 else None)
     pos = result.states @ C.T
-    ax.plot(pos[:, 0], pos[:, 1], "-o", color="tab:blue", ms=2, lw=1.2, label="applied")
+    ax.plot(pos[:, 0], pos[:, 1], "-o", color="tab:blue", ms=2.5, lw=2.4, alpha=0.55, zorder=3,
+            label="applied")
     rb = np.array([s.r_bar for s in result.solutions])
     ax.plot(rb[:, 0], rb[:, 1], "x", color="tab:green", ms=4, label="r_bar")
     ax.plot(*result.reference, "*", color="tab:red", ms=12, label="reference r")
@@ -161,8 +166,44 @@ class MPCTuningPanel:
         self.run.on_click(lambda _: self.update())
         controls = [self.horizon, self.q_pos, self.r_weight, self.target_weight, self.target_cost,
                     self.terminal, self.backend, self.reference]
+        from .widgets import mark_stale
+
+        mark_stale(controls, self.message, self.run.description)
         self.widget = w.VBox([w.HBox([w.VBox(controls[:5]), w.VBox(controls[5:] + [self.run])]),
                               self.message, self.output])
+
+    def parse_reference(self, text):
+        """The reference typed in ``text`` as a (p,) array.
+
+        Raises
+        ------
+        ValueError
+            Unless it is p finite numbers separated by commas, within one
+            diameter of the model's region (farther ones are typos, and would
+            squash the plot to a strip; a reference a little outside is fine:
+            the MPC parks at the closest admissible point).
+        """
+        p = self.model.C.shape[0]
+        parts = [t.strip() for t in str(text).split(",")]
+        try:
+            r = np.array([float(t) for t in parts])
+        except ValueError:
+            raise ValueError(f"reference must be {p} numbers separated by a comma, got {text!r}") from None
+        if r.shape != (p,):
+            raise ValueError(f"reference must be {p} numbers separated by a comma, got {len(r)} in {text!r}")
+        if not np.all(np.isfinite(r)):
+            raise ValueError(f"reference must be finite, got {text!r}")
+        region = getattr(self.model, "region", None)
+        if region is not None and p == 2:
+            xmin, ymin, xmax, ymax = region.bounds
+            d = float(np.hypot(xmax - xmin, ymax - ymin))
+            lo, hi = np.array([xmin, ymin]) - d, np.array([xmax, ymax]) + d
+            if np.any(r < lo) or np.any(r > hi):
+                raise ValueError(
+                    f"reference ({', '.join(f'{v:g}' for v in r)}) is far outside the region "
+                    f"(x in [{xmin:g}, {xmax:g}], y in [{ymin:g}, {ymax:g}]); "
+                    f"give one within [{lo[0]:g}, {hi[0]:g}] x [{lo[1]:g}, {hi[1]:g}]")
+        return r
 
     def settings(self):
         """The TrackingMPC keyword arguments the controls describe."""
@@ -177,21 +218,26 @@ class MPCTuningPanel:
         """Rebuild the MPC, run the closed loop and redraw; never raises on bad settings."""
         import matplotlib.pyplot as plt
 
+        from .widgets import _set_message, busy
+
         try:
-            try:
-                reference = np.array([float(v) for v in self.reference.value.split(",")])
-            except ValueError:
-                raise ValueError(f"reference must be numbers separated by a comma, got {self.reference.value!r}")
-            mpc = TrackingMPC(self.model, **self.settings())
-            self.result = closed_loop(mpc, self.x0, reference, self.steps)
+            reference = self.parse_reference(self.reference.value)
+            with busy([self.run], self.message, f"running the closed loop ({self.steps} steps) …"):
+                mpc = TrackingMPC(self.model, **self.settings())
+                self.result = closed_loop(mpc, self.x0, reference, self.steps)
         except ValueError as exc:
             self.result = None
-            self.message.value = f"<b style='color:#b00'>Invalid setting:</b> {exc}"
+            self.output.clear_output()
+            _set_message(self.message, f"Invalid setting: {exc}")
             return None
         res = self.result
         reach = res.steps_to_reach()
         xs, us = res.margins(self.model)
-        self.message.value = (f"{int(res.success.sum())}/{len(res.success)} solves succeeded; "
+        st = self.settings()
+        self.message.value = html.escape(
+                              f"N = {st['horizon']}, {st['target_cost']} target cost, {st['terminal']} terminal, "
+                              f"{st['backend']}, reference ({', '.join(f'{v:g}' for v in res.reference)}): "
+                              f"{int(res.success.sum())}/{len(res.success)} solves succeeded; "
                               f"steps to reach (1e-3): {reach}; final distance {res.distances[-1]:.2e}; "
                               f"worst margins: state {xs.min():.2e}, input {us.min():.2e}; "
                               f"median solve {1e3 * np.median(res.solve_times):.2f} ms")

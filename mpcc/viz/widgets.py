@@ -46,9 +46,51 @@ def _show_figure(out, fig):
     plt.close(fig)
 
 
-def _set_message(widget, text):
+def _set_message(widget, text, kind="error"):
+    """Show ``text`` (plain text, escaped here) in an HTML widget; '' clears it."""
+    color = {"error": "#b00020", "busy": "#555", "stale": "#8a6d00"}[kind]
     widget.value = "" if not text else (
-        f"<span style='color:#b00020'>{html.escape(text)}</span>")
+        f"<span style='color:{color}'>{html.escape(text)}</span>")
+
+
+class busy:
+    """Context manager: while a panel runs, its buttons are disabled and its message says so.
+
+    ipywidgets sends each change to the browser at once, so a person sees the
+    disabled button and the "running" message during the run; both are
+    restored afterwards, also when the run raises.
+    """
+
+    def __init__(self, buttons, message, text):
+        self.buttons = list(buttons)
+        self.message, self.text = message, text
+
+    def __enter__(self):
+        self.saved = [(b.description, b.disabled) for b in self.buttons]
+        for b in self.buttons:
+            b.disabled = True
+            b.description = "running…"
+        _set_message(self.message, self.text, kind="busy")
+        return self
+
+    def __exit__(self, *exc):
+        for b, (description, disabled) in zip(self.buttons, self.saved):
+            b.description, b.disabled = description, disabled
+        if self.message.value and self.text in html.unescape(self.message.value):
+            _set_message(self.message, "")
+        return False
+
+
+def mark_stale(controls, message, button_label):
+    """When a control changes after an error, the message says the error was about older values."""
+
+    def changed(_):
+        if message.value and "#b00020" in message.value:
+            _set_message(message, f"settings changed: press '{button_label}' to run with them",
+                         kind="stale")
+
+    for ctl in controls:
+        ctl.observe(changed, names="value")
 
 
 def fleet_explorer(result, density=None):
@@ -215,6 +257,21 @@ def rerun_panel(positions=None, robots=4, horizon=20, iterations=40, density="un
     state = {}
     setup = paper_setup()
 
+    def sync_robots(_=None):
+        """With positions typed in, the number of robots is theirs (shown, not editable)."""
+        text = c["positions"].value
+        if not text.strip():
+            c["robots"].disabled = False
+            return
+        try:
+            c["robots"].value = len(parse_positions(text))
+        except ValueError:
+            pass  # reported when run
+        c["robots"].disabled = True
+
+    c["positions"].observe(sync_robots, names="value")
+    sync_robots()
+
     def read():
         M = int(c["robots"].value)
         N = int(c["horizon"].value)
@@ -236,10 +293,14 @@ def rerun_panel(positions=None, robots=4, horizon=20, iterations=40, density="un
         try:
             p, N, K, dens = read()
             x0 = np.hstack([p, np.zeros((len(p), 2))])
-            res = simulate_mpcc(setup.model, x0, setup.region, density=dens, iterations=K,
-                                horizon=N, backend=backend, progress=False,
-                                **PAPER_MPC_OPTIONS)
+            with busy([c["run"]], message, f"running Algorithm 1: {len(p)} robots, {K} iterations, N = {N} …"):
+                res = simulate_mpcc(setup.model, x0, setup.region, density=dens, iterations=K,
+                                    horizon=N, backend=backend, progress=False,
+                                    **PAPER_MPC_OPTIONS)
         except Exception as exc:  # noqa: BLE001 -- invalid input (or a failed run) is a message
+            state.pop("result", None)
+            info.value = ""
+            out.clear_output()
             _set_message(message, str(exc))
             return
         state["result"] = res
@@ -256,6 +317,7 @@ def rerun_panel(positions=None, robots=4, horizon=20, iterations=40, density="un
         _show_figure(out, fig)
 
     c["run"].on_click(update)
+    mark_stale([v for k, v in c.items() if k != "run"], message, c["run"].description)
     grid = w.VBox([c["positions"], w.HBox([c["robots"], c["seed"], c["density"]]),
                    w.HBox([c["horizon"], c["iterations"], c["run"]])])
     panel = Panel(widget=w.VBox([grid, message, info, out]), update=update, controls=c,

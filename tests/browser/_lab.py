@@ -28,7 +28,8 @@ CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic"
                  "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 
 STDERR = '.jp-OutputArea-output[data-mime-type="application/vnd.jupyter.stderr"]'
-WIDGET_OUTPUT = '.jp-OutputArea-output[data-mime-type="application/vnd.jupyter.widget-view+json"]'
+#: a rendered ipywidgets view in an output area (JupyterLab 4 sets no data-mime-type on it)
+WIDGET_VIEW = ".jp-OutputArea-output > .jupyter-widgets"
 BAD_TEXT = ("Loading widget", "Error displaying widget", "model not found", "Traceback (most recent call last)")
 #: what a figure looks like when the kernel is stuck on a non-interactive backend
 FIGURE_AS_TEXT = re.compile(r"<Figure size \d+x\d+ with \d+ Axes>")
@@ -200,8 +201,12 @@ class NotebookPage:
     # -- opening and running -------------------------------------------------------------
     def open(self, timeout=120_000):
         page = self.page
-        page.goto(f"{self.server.url}/lab/tree/{self.name}?token={self.server.token}")
-        page.locator(".jp-NotebookPanel .jp-Notebook .jp-Cell").first.wait_for(timeout=timeout)
+        # a workspace of its own, reset: no other notebook restored into this page
+        workspace = re.sub(r"\W", "-", pathlib.Path(self.name).stem)
+        page.goto(f"{self.server.url}/lab/workspaces/{workspace}/tree/{self.name}"
+                  f"?reset&token={self.server.token}")
+        page.locator(".jp-NotebookPanel:not(.lm-mod-hidden) .jp-Notebook .jp-Cell").first.wait_for(
+            timeout=timeout)
         self.wait_kernel_idle(timeout)
         return self
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import pytest
 
-from _lab import (BAD_TEXT, FIGURE_AS_TEXT, NOTEBOOKS, STDERR, WIDGET_OUTPUT, displays_panel,
+from _lab import (BAD_TEXT, FIGURE_AS_TEXT, NOTEBOOKS, STDERR, WIDGET_VIEW, displays_panel,
                   expects_figure, _code)
 
 ALL = sorted(p.name for p in NOTEBOOKS.glob("*.ipynb"))
@@ -55,14 +55,10 @@ def test_run_all(executed, name):
         panels = [i for i, c in enumerate(nb.cells) if c["cell_type"] == "code" and _code(c).strip()
                   .splitlines()[-1].strip().endswith(".widget")]
         for i in panels:
-            views = cells.nth(i).locator(WIDGET_OUTPUT)
+            views = cells.nth(i).locator(WIDGET_VIEW)
             assert views.count() >= 1, f"cell {i} displays a widget and shows no widget view"
-            assert views.first.locator(".jupyter-widgets, .widget-box, .lm-Widget").count() >= 1, \
-                f"cell {i}: widget view empty"
-        widgets_out = nb.page.locator(WIDGET_OUTPUT)
-        for j in range(widgets_out.count()):
-            assert widgets_out.nth(j).locator(".jupyter-widgets, .widget-box").count() >= 1, \
-                f"widget output {j} not rendered"
+            assert views.first.locator(".widget-label, button, input, select, img").count() >= 1, \
+                f"cell {i}: widget view has no controls"
         severe = [m for m in nb.console if "widget" in m.lower() or "pageerror" in m]
         assert not severe, f"browser console: {severe[:5]}"
     finally:
