@@ -44,12 +44,27 @@ def no_error_output(nb, index):
 
 
 def run_and_watch_busy(cell, button):
-    """Click run; the button is disabled and a "running" message shown during the run, restored after."""
+    """Click run; the button is disabled and a "running" message shown during the run, restored after.
+
+    A MutationObserver in the page records every state the panel goes through, so a
+    run shorter than a polling interval is still seen.
+    """
     label = button.inner_text()
+    button.evaluate("""(b) => {
+        const panel = b.closest('.jp-OutputArea');
+        window.__busyLog = [];
+        const note = () => window.__busyLog.push({disabled: b.disabled,
+            text: Array.from(panel.querySelectorAll('.widget-html-content')).map(e => e.textContent).join(' | ')});
+        window.__busyObserver = new MutationObserver(note);
+        window.__busyObserver.observe(panel, {attributes: true, childList: true, subtree: true,
+                                              characterData: true});
+    }""")
     button.click()
-    wait_until(lambda: button.is_disabled(), 30, "the run button to be disabled during the run")
-    assert any("running" in m for m in messages(cell)), messages(cell)
+    wait_until(lambda: cell.page.evaluate("() => window.__busyLog.some(e => e.disabled)"), 30,
+               "the run button to be disabled during the run")
     wait_until(lambda: not button.is_disabled(), 300, "the run to finish")
+    log = cell.page.evaluate("() => { window.__busyObserver.disconnect(); return window.__busyLog; }")
+    assert any(e["disabled"] and "running" in e["text"] for e in log), log[:5]
     assert button.inner_text() == label
     assert not any("running" in m for m in messages(cell))
 
