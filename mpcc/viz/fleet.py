@@ -27,7 +27,7 @@ def _check_iterate(result, k):
 def _cells(ax, positions, region, density):
     from .coverage import plot_partition
 
-    plot_partition(positions, region, density=density, ax=ax)
+    plot_partition(positions, region, density=density, ax=ax, legend=False)
 
 
 def plot_snapshot(result, k, ax=None, density=None, references=False, predictions=False,
@@ -74,6 +74,9 @@ def plot_snapshot(result, k, ax=None, density=None, references=False, prediction
     ax.set_ylim(ymin - pad, ymax + pad)
     ax.set_aspect("equal")
     ax.set_title(f"k = {k},  H = {result.costs[k]:.5f}" if title is None else title)
+    from .coverage import legend_below
+
+    legend_below(ax)
     return ax
 
 
@@ -108,7 +111,13 @@ def plot_snapshots(result, iterations=(1, 10, 20, 100), axes=None, density=None)
         raise ValueError(f"need {len(ks)} axes, got {flat.size}")
     for ax, k in zip(flat, ks):
         plot_snapshot(result, k, ax=ax, density=density)
-    flat[0].legend(loc="upper right", fontsize=7)
+    for ax in flat:
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+    handles, names = flat[0].get_legend_handles_labels()
+    if handles:  # one legend for the whole grid, under it (never over a region)
+        flat[0].figure.legend(handles, names, loc="lower center", ncol=len(names), fontsize=8,
+                              frameon=False)
     return np.asarray(axes)
 
 
@@ -202,14 +211,17 @@ def plot_trajectories(result, ax=None, density=None):
     """
     ax = plot_snapshot(result, result.iterations, ax=ax, density=density,
                        title=f"trajectories, k = 0..{result.iterations}")
-    colors = ["tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
-    for i in range(result.n_robots):
+    from .animation import robot_colors
+    from .coverage import legend_below
+
+    M = result.n_robots
+    named = M <= 8  # a legend entry per robot only while it stays readable
+    for i, c in enumerate(robot_colors(M)):
         path = result.positions[:, i]
-        c = colors[i % len(colors)]
-        ax.plot(path[:, 0], path[:, 1], ":", color=c, lw=1.8, label=f"robot {i + 1}")
+        # robots are numbered from 0, as in every message and array of mpcc
+        ax.plot(path[:, 0], path[:, 1], ":", color=c, lw=1.8, label=f"robot {i}" if named else None)
         ax.plot(path[0, 0], path[0, 1], "s", color=c, ms=5, mfc="none")
-    if result.n_robots <= 8:
-        ax.legend(loc="upper right", fontsize=7)
+    legend_below(ax, ncol=4)
     return ax
 
 
@@ -268,7 +280,7 @@ def paper_figures(result, density=None):
 
     fig1, axes = plt.subplots(2, 2, figsize=(8, 8))
     plot_snapshots(result, (1, 10, 20, 100), axes=axes, density=density)
-    fig1.tight_layout()
+    fig1.tight_layout(rect=(0, 0.04, 1, 1))  # room for the grid's legend underneath
     fig2, (ax2, ax2b) = plt.subplots(1, 2, figsize=(11, 3.8))
     plot_cost_history(result, ax=ax2)
     plot_cost_gap(result, ax=ax2b)

@@ -67,10 +67,10 @@ class busy:
 
     def __enter__(self):
         self.saved = [(b.description, b.disabled) for b in self.buttons]
-        for b in self.buttons:
-            b.disabled = True
-            b.description = "running…"
         _set_message(self.message, self.text, kind="busy")
+        for b in self.buttons:
+            b.description = "running…"
+            b.disabled = True
         return self
 
     def __exit__(self, *exc):
@@ -111,6 +111,7 @@ def fleet_explorer(result, density=None):
     import ipywidgets as w
     import matplotlib.pyplot as plt
 
+    from .coverage import legend_below
     from .fleet import plot_cost_history, plot_snapshot
 
     K = result.iterations
@@ -131,7 +132,7 @@ def fleet_explorer(result, density=None):
                                            gridspec_kw={"width_ratios": [1, 1.3]})
             plot_snapshot(result, k, ax=ax1, density=density, references=show_ref.value,
                           predictions=show_pred.value)
-            ax1.legend(loc="upper right", fontsize=7)
+            legend_below(ax1, ncol=2)
             plot_cost_history(result, ax=ax2)
             ax2.axvline(k, color="0.2", lw=1, ls=":")
             ax2.plot([k], [result.costs[k]], "o", color="k", ms=5)
