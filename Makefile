@@ -7,7 +7,7 @@ export OMP_NUM_THREADS ?= 1
 # No MPLBACKEND here: the kernels of `make lab`/`make app` must keep the inline backend.
 # Off-screen targets set Agg on their own command line.
 
-.PHONY: venv test test-browser lab reproduce bench clean
+.PHONY: venv test test-browser lab app reproduce bench clean
 
 venv: $(STAMP)
 
@@ -29,6 +29,11 @@ ALLOW_ROOT := $(if $(filter 0,$(shell id -u)),--allow-root)
 
 lab: $(STAMP)
 	$(VENV)/bin/jupyter lab notebooks $(ALLOW_ROOT)
+
+# the teaching dashboard, served by Voila on 127.0.0.1 (no code shown)
+APP_PORT ?= 8866
+app: $(STAMP)
+	$(VENV)/bin/voila app/dashboard.ipynb --no-browser --port=$(APP_PORT) --Voila.ip=127.0.0.1
 
 reproduce: $(STAMP)
 	MPLBACKEND=Agg $(PY) -m mpcc reproduce --out results/paper

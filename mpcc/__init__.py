@@ -86,6 +86,7 @@ _EXPORTS = {
     "MPCTuningPanel": "viz.mpc",
     "fleet_explorer": "viz.widgets",
     "animate_fleet": "viz.animation",
+    "Dashboard": "viz.dashboard",
     "FleetAnimation": "viz.animation",
     "rerun_panel": "viz.widgets",
 }
