@@ -64,7 +64,9 @@ def plot_closed_loop(result, model, predictions_every=5, ax=None):
     ax.set_aspect("equal")
     ax.set_xlabel("p_x")
     ax.set_ylabel("p_y")
-    ax.legend(loc="best", fontsize=8)
+    from .coverage import legend_below
+
+    legend_below(ax, ncol=4)  # under the axes: never over the region or the paths
     return ax
 
 
