@@ -90,8 +90,9 @@ def test_not_a_result():
 
 
 def test_colours_do_not_repeat_beyond_ten_robots():
-    np.testing.assert_array_equal(robot_colors(10), matplotlib.colormaps["tab10"](np.arange(10)))
-    for n in (11, 25, 60):
+    tab10 = matplotlib.colormaps["tab10"]
+    np.testing.assert_array_equal(robot_colors(4), tab10([0, 1, 4, 5]))  # no green, no red
+    for n in (9, 11, 25, 60):
         c = robot_colors(n)
         assert c.shape == (n, 4)
         assert len({tuple(np.round(row, 6)) for row in c}) == n

@@ -22,7 +22,10 @@ FAST_FRAMES = 6
 
 
 def robot_colors(n):
-    """``n`` distinct colours for robots 0..n-1 (tab10 up to 10, then evenly spaced hues).
+    """``n`` distinct colours for robots 0..n-1.
+
+    Up to 8 robots: tab10 without its green and red (the colours of centroids and
+    references in every plot); more: evenly spaced hues, so no colour repeats.
 
     Parameters
     ----------
@@ -36,8 +39,8 @@ def robot_colors(n):
 
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
         raise ValueError(f"number of robots must be an integer >= 0, got {n!r}")
-    if n <= 10:
-        return np.asarray(matplotlib.colormaps["tab10"](np.arange(n)))
+    if n <= 8:
+        return np.asarray(matplotlib.colormaps["tab10"]([0, 1, 4, 5, 6, 7, 8, 9][:n]))
     # evenly spaced hues, alternating lightness so that neighbours in index differ visibly
     hsv = np.column_stack([np.arange(n) / n, np.full(n, 0.75), np.where(np.arange(n) % 2, 0.65, 0.9)])
     rgb = matplotlib.colors.hsv_to_rgb(hsv)
