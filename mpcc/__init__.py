@@ -105,6 +105,9 @@ _EXPORTS = {
     "plot_solve_times": "viz.mpc",
     "MPCTuningPanel": "viz.mpc",
     "fleet_explorer": "viz.widgets",
+    "animate_fleet": "viz.animation",
+    "Dashboard": "viz.dashboard",
+    "FleetAnimation": "viz.animation",
     "rerun_panel": "viz.widgets",
 }
 

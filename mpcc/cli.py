@@ -56,6 +56,7 @@ def build_parser():
     rep.add_argument("--max-solver-iterations", type=_positive_int, default=None,
                      help="cap the solver's iterations (fault injection)")
     rep.add_argument("--quiet", action="store_true", help="no progress bar")
+    rep.add_argument("--animate", action="store_true", help="also write the run as fig_anim.gif")
     runp = sub.add_parser("run", help="run a set-up described in a TOML run spec")
     runp.add_argument("spec", type=pathlib.Path, help="run spec (TOML, see DESIGN.md)")
     runp.add_argument("--out", required=True, type=pathlib.Path, help="output directory")
@@ -86,14 +87,14 @@ def _trajectory_arrays(result):
     return {n: getattr(result, n) for n in names}
 
 
-def write_run(out, result, wall, density=None, extra=None):
+def write_run(out, result, wall, density=None, extra=None, animate=False):
     """Write a run's files into ``out``: what ``reproduce`` and ``run`` write.
 
     ``summary.json`` (``optimal_cost`` only where the set-up knows it),
     ``trajectory.npz`` (the plain arrays of DESIGN.md, readable with
     ``numpy.load`` alone), ``result.npz`` (the whole :class:`mpcc.FleetResult`
     with its metadata, for :meth:`mpcc.FleetResult.load` and ``plot``) and the
-    paper's Figures 1-3; returns the summary dict.
+    paper's Figures 1-3 (and ``fig_anim.gif`` with ``animate``); returns the summary dict.
     """
     import numpy as np
 
@@ -111,6 +112,8 @@ def write_run(out, result, wall, density=None, extra=None):
                                                 _trajectory_arrays(result).items()})
     result.save(out / "result.npz")
     write_figures(out, result, density=density)
+    if animate:
+        result.animate(out / "fig_anim.gif", density=density)
     tmp = out / ".summary.json.tmp"
     tmp.write_text(json.dumps(summary, indent=2) + "\n")
     os.replace(tmp, out / "summary.json")
@@ -130,7 +133,8 @@ def write_figures(out, result, density=None):
         plt.close(fig)
 
 
-def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, quiet=False):
+def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, quiet=False,
+              animate=False):
     """Run the reproduction and write its files into ``out``; returns the summary dict."""
     from .experiments.paper import reproduce_paper
 
@@ -138,7 +142,8 @@ def reproduce(out, iterations=100, backend=None, max_solver_iterations=None, qui
     result = reproduce_paper(iterations=iterations, backend=backend,
                              max_solver_iterations=max_solver_iterations, progress=not quiet)
     wall = time.perf_counter() - t0
-    return write_run(out, result, wall, extra={"max_solver_iterations": max_solver_iterations})
+    return write_run(out, result, wall, extra={"max_solver_iterations": max_solver_iterations},
+                     animate=animate)
 
 
 def run(spec_path, out, backend=None, quiet=False):
@@ -272,7 +277,8 @@ def main(argv=None):
     try:
         if args.command == "reproduce":
             summary = reproduce(args.out, iterations=args.iterations, backend=args.backend,
-                                max_solver_iterations=args.max_solver_iterations, quiet=args.quiet)
+                                max_solver_iterations=args.max_solver_iterations, quiet=args.quiet,
+                                animate=args.animate)
             if not args.quiet:
                 keys = ("iterations", "final_cost", "optimal_cost", "max_distance_to_centroid",
                         "updates", "solver_failures", "max_constraint_violation", "wall_time_s",
