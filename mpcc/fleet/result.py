@@ -210,9 +210,25 @@ class FleetResult:
         return plot_trajectories(self, ax=ax, density=density)
 
     def animate(self, path=None, frames=None, density=None, **kwargs):
-        """Cells, robots, centroids and trails over the iterations (a notebook shows a player);
-        ``path`` ending in ``.gif`` or ``.mp4`` also writes a file.  See
-        :func:`mpcc.viz.animation.animate_fleet` for ``frames`` and the other options."""
+        """Cells, robots, centroids and trails over the iterations (a notebook shows a player).
+
+        See :func:`mpcc.animate_fleet` for ``frames`` and the other options.
+
+        Parameters
+        ----------
+        path : str or os.PathLike, optional
+            Ending in ``.gif`` or ``.mp4``: also write the animation to this file.
+        frames : sequence of int, optional
+            Iterates to show (default: all).
+        density : callable, optional
+            Φ drawn under the cells.
+        **kwargs
+            Further options of :func:`mpcc.animate_fleet`.
+
+        Returns
+        -------
+        FleetAnimation
+        """
         from ..viz.animation import animate_fleet
 
         return animate_fleet(self, path=path, frames=frames, density=density, **kwargs)

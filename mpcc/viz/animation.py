@@ -94,6 +94,13 @@ class FleetAnimation:
     def save(self, path, dpi=80):
         """Write ``.gif`` (Pillow) or ``.mp4`` (ffmpeg); returns the path.
 
+        Parameters
+        ----------
+        path : str or os.PathLike
+            Destination; its suffix picks the format.
+        dpi : int
+            Resolution of the frames.
+
         Raises
         ------
         ValueError

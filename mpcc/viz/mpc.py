@@ -177,6 +177,11 @@ class MPCTuningPanel:
     def parse_reference(self, text):
         """The reference typed in ``text`` as a (p,) array.
 
+        Parameters
+        ----------
+        text : str
+            p numbers separated by commas, e.g. ``"0.7, 0.4"``.
+
         Raises
         ------
         ValueError
