@@ -91,3 +91,14 @@ html_theme_options = {
     "footer_end": ["sphinx-version"],
 }
 html_context = {"default_mode": "light"}
+
+# Diagnostics: MPCC_DOCS_EXEC_LOG=FILE logs the kernel client's messages (each cell's start,
+# timeouts, IOPub warnings) with timestamps, to see where the notebook execution spends its time.
+if os.environ.get("MPCC_DOCS_EXEC_LOG"):
+    import logging
+
+    _handler = logging.FileHandler(os.environ["MPCC_DOCS_EXEC_LOG"])
+    _handler.setFormatter(logging.Formatter("%(asctime)s %(name)s %(levelname)s %(message).200s"))
+    for _name in ("traitlets", "NotebookClient", "jupyter_client"):
+        logging.getLogger(_name).addHandler(_handler)
+        logging.getLogger(_name).setLevel(logging.DEBUG)
