@@ -92,6 +92,13 @@ class FleetResult:
         return ConvexPolygon(self.region)
 
     # -- summary ------------------------------------------------------------
+    @property
+    def min_separation(self):
+        """(K+1,) ndarray: the minimum pairwise distance of the robots at every iterate (inf if M = 1)."""
+        from .safety import min_separations
+
+        return min_separations(self.positions)
+
     def summary(self) -> dict:
         """Headline figures of the run.
 
@@ -106,7 +113,10 @@ class FleetResult:
             (over every applied state and input, against the constraints of
             the robot's model with the region added), ``solve_time_median_ms``,
             ``solve_time_p95_ms``, ``solve_time_max_ms``, ``backend``,
-            ``horizon``, ``wall_time_s``.
+            ``horizon``, ``wall_time_s``, ``min_separation`` (over the run; None for one robot),
+            ``safety_radius`` (None when the run did not record one) and
+            ``separation_violations`` (iterates closer than 2 x safety_radius
+            by more than 1e-9; 0 without a radius).
         """
         K = self.iterations
         times_ms = 1e3 * self.solve_times.ravel()
@@ -136,6 +146,10 @@ class FleetResult:
             "backend": md.get("backend"),
             "horizon": md.get("horizon"),
             "wall_time_s": md.get("wall_time_s"),
+            "min_separation": float(self.min_separation.min()) if self.n_robots > 1 else None,
+            "safety_radius": md.get("safety_radius"),
+            "separation_violations": int(np.sum(self.min_separation
+                                                < 2 * (md.get("safety_radius") or 0.0) - 1e-9)),
         }
 
     # -- plots (the paper's figures) -----------------------------------------
@@ -194,6 +208,14 @@ class FleetResult:
         from ..viz.fleet import plot_trajectories
 
         return plot_trajectories(self, ax=ax, density=density)
+
+    def animate(self, path=None, frames=None, density=None, **kwargs):
+        """Cells, robots, centroids and trails over the iterations (a notebook shows a player);
+        ``path`` ending in ``.gif`` or ``.mp4`` also writes a file.  See
+        :func:`mpcc.viz.animation.animate_fleet` for ``frames`` and the other options."""
+        from ..viz.animation import animate_fleet
+
+        return animate_fleet(self, path=path, frames=frames, density=density, **kwargs)
 
     # -- persistence ----------------------------------------------------------
     def _arrays(self) -> dict:
