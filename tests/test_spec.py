@@ -175,7 +175,11 @@ def test_documented_run_keys_pass_through_or_are_refused():
     for key, value in (("tol", 1e-3), ("safety_radius", 0.01)):
         d = spec_with(run={"iterations": 1, "horizon": 3, key: value})
         if key in run_keys():
-            assert mpcc.RunSpec.from_dict(d).build().options[key] == value
+            spec = mpcc.RunSpec.from_dict(d)
+            assert spec.build().options[key] == value
+            if key == "safety_radius":  # runs with it: robots stay >= 2 r apart
+                result = spec.run(progress=False)
+                assert np.all(result.min_separation >= 2 * value - 1e-9)
         else:
             with pytest.raises(ValueError, match=f"run.{key}: not supported by this mpcc build"):
                 mpcc.RunSpec.from_dict(d)
