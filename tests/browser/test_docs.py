@@ -1,50 +1,39 @@
 """The built documentation site renders in Chromium: its index, one API page and one notebook chapter.
 
-Self-contained (its own headless Chromium, Debian's at ``MPCC_CHROMIUM`` or /usr/bin/chromium;
-pages opened as file:// URLs, no server).  CI builds the site (``make docs``) before the browser
+It uses the suite's headless Chromium (Debian's at ``MPCC_CHROMIUM`` or /usr/bin/chromium, from
+``conftest.py``); pages are opened as file:// URLs, no server.  CI builds the site (``make docs``) before the browser
 suite; without ``docs/_build/html`` the tests skip and say so.
 """
 
 from __future__ import annotations
 
-import os
 import pathlib
 
 import pytest
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SITE = ROOT / "docs" / "_build" / "html"
-CHROMIUM = os.environ.get("MPCC_CHROMIUM", "/usr/bin/chromium")
-ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-        "--disable-dev-shm-usage", "--disable-extensions", "--no-first-run",
-        "--disable-component-update", "--disable-sync", "--mute-audio"]
 
 pytestmark = pytest.mark.skipif(not (SITE / "index.html").is_file(),
                                 reason=f"the documentation site is not built ({SITE} has no index.html): run `make docs`")
 
 
 @pytest.fixture(scope="module")
-def docs_page():
-    from playwright.sync_api import sync_playwright
-
-    if not os.path.exists(CHROMIUM):
-        pytest.fail(f"Chromium not found at {CHROMIUM} (set MPCC_CHROMIUM; Debian: apt-get install chromium)")
-    with sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=CHROMIUM, args=ARGS, headless=True)
-        try:
-            context = browser.new_context(viewport={"width": 1280, "height": 1000})
-            context.set_default_timeout(30_000)
-            # no network: the site must render from its own files
-            context.route("http://*/**", lambda route: route.abort())
-            context.route("https://*/**", lambda route: route.abort())
-            page = context.new_page()
-            errors = []
-            page.on("pageerror", lambda exc: errors.append(str(exc)))
-            page.errors = errors
-            yield page
-            context.close()
-        finally:
-            browser.close()
+def docs_page(browser):
+    # the session's Chromium (tests/browser/conftest.py): one Playwright per process
+    context = browser.new_context(viewport={"width": 1280, "height": 1000})
+    context.set_default_timeout(30_000)
+    # no network: the site must render from its own files
+    context.route("http://*/**", lambda route: route.abort())
+    context.route("https://*/**", lambda route: route.abort())
+    page = context.new_page()
+    errors = []
+    page.on("pageerror", lambda exc: errors.append(str(exc)))
+    page.errors = errors
+    try:
+        yield page
+    finally:
+        context.close()
 
 
 def _open(page, relpath):
