@@ -191,28 +191,43 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     xs, ws, us = [], [], []
     idx_x, idx_w, idx_u, g_stage = [], [], [], []
     cost = 0
+    # Row order is what fatrop's automatic structure detection (CasADi's
+    # fatrop_interface.cpp) requires: the rows of stage l are the gap-closing
+    # equalities x_{l+1} - f(x_l, u_l), w_{l+1} - w_l first, THEN the path
+    # constraints of stage l (which depend on x_l, w_l, u_l only).  A path row
+    # placed after the gap that defines x_l (as x_l's own constraints would be)
+    # is read as the start of a new stage and breaks the detected structure; a
+    # box region hid this because its rows become simple bounds.  The first row
+    # block, x_0 = x0, is detected as the gap of an empty stage -1.  Path rows are
+    # therefore collected per stage (``pending``) and emitted after the next gap.
+    pending = []
     for k in range(N + 1):
-        start = B.rows()
         xk, ix = B.var(f"x{k}", nx)
         wk, iw = B.var(f"w{k}", nw)
         xs.append(xk), ws.append(wk), idx_x.append(ix), idx_w.append(iw)
         xb, ub, rb = steady(wk)
-        if k > 0:
+        if k == 0:
+            B.equal(xk - x0p)                                   # (4c), the "gap" into stage 0
+        else:
             # dynamics of the previous stage (4d) and the constant steady state
             B.equal(xk - model.function(xs[k - 1], us[k - 1]))
             B.equal(wk - ws[k - 1])
-            g_stage[-1] = (g_stage[-1][0], B.rows())
-            start = B.rows()
+            for row in pending:                                 # path rows of stage k-1
+                row()
+            g_stage.append((start, B.rows()))
+        start = B.rows() if k > 0 else 0
+        pending = []
         if k == 0:
-            B.equal(xk - x0p)                                   # (4c)
             if model.A_x.shape[0]:
-                B.upper(model.A_x @ xb, bx - tight_x, [wk], [iw], "steady-state x_bar in X")
+                pending.append(lambda wk=wk, iw=iw, xb=xb: B.upper(
+                    model.A_x @ xb, bx - tight_x, [wk], [iw], "steady-state x_bar in X"))
             if model.A_u.shape[0]:
-                B.upper(model.A_u @ ub, bu - tight_u, [wk], [iw], "steady-state u_bar in U")
+                pending.append(lambda wk=wk, iw=iw, ub=ub: B.upper(
+                    model.A_u @ ub, bu - tight_u, [wk], [iw], "steady-state u_bar in U"))
             if model.steady_function is not None and model.n_steady:
                 B._bound(iw[model.p:], lo=model.steady_lower + margin, hi=model.steady_upper - margin)
             if ss_res is not None:                              # (4h), implicit form only
-                B.equal(ca.substitute(ss_res, wsym, wk))
+                pending.append(lambda wk=wk: B.equal(ca.substitute(ss_res, wsym, wk)))
             d = rb - rp
             if target_cost == "quadratic":
                 cost += target_weight * ca.sumsqr(d)
@@ -220,23 +235,28 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
                 cost += target_weight * (ca.sqrt(ca.sumsqr(d) + norm_epsilon ** 2) - norm_epsilon)
         elif k < N or terminal == "none":
             if model.A_x.shape[0]:                              # (4e), state part
-                B.upper(model.A_x @ xk, bx, [xk], [ix], f"state constraint at stage {k}")
+                pending.append(lambda xk=xk, ix=ix, k=k: B.upper(
+                    model.A_x @ xk, bx, [xk], [ix], f"state constraint at stage {k}"))
         if k < N:
             uk, iu = B.var(f"u{k}", nu)
             us.append(uk), idx_u.append(iu)
             if model.A_u.shape[0]:                              # (4e), input part
-                B.upper(model.A_u @ uk, bu, [uk], [iu], f"input constraint at stage {k}")
+                pending.append(lambda uk=uk, iu=iu, k=k: B.upper(
+                    model.A_u @ uk, bu, [uk], [iu], f"input constraint at stage {k}"))
             dx, du = xk - xb, uk - ub
             cost += ca.bilin(Qd, dx, dx) + ca.bilin(Rd, du, du)
         else:                                                   # (4f)
             dx = xk - xb
             if terminal == "steady-state":
-                B.equal(dx)
+                pending.append(lambda dx=dx: B.equal(dx))
             elif terminal == "ellipsoid":
                 Pd = ca.DM(P)
-                B.upper(ca.bilin(Pd, dx, dx), np.array([alpha]), [xk, wk], [ix, iw], "terminal ellipsoid")
-                cost += ca.bilin(Pd, dx, dx)
-        g_stage.append((start, B.rows()))
+                pending.append(lambda dx=dx, xk=xk, wk=wk, ix=ix, iw=iw, Pd=Pd: B.upper(
+                    ca.bilin(Pd, dx, dx), np.array([alpha]), [xk, wk], [ix, iw], "terminal ellipsoid"))
+                cost += ca.bilin(ca.DM(P), dx, dx)
+    for row in pending:                                         # path rows of stage N
+        row()
+    g_stage.append((start, B.rows()))
 
     lbx, ubx = np.concatenate(B.lbx), np.concatenate(B.ubx)
     empty = np.flatnonzero(lbx > ubx)
