@@ -14,7 +14,10 @@ previous plan (followed by the terminal law) with ``success=False`` and
 
 from __future__ import annotations
 
+import contextlib
+import io
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -110,6 +113,15 @@ class _Buffered:
             a[:] = v
         self.trigger()
         return [o.copy() for o in self.outs]
+
+
+def _casadi_reason(exc):
+    """The informative line of a CasADi error (its assertion text, not the call chain)."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    for ln in lines:
+        if not ln.startswith(".../") and "Error calling" not in ln:
+            return ln[:300]
+    return lines[-1][:300] if lines else type(exc).__name__
 
 
 def _weight(W, n, name, definite):
@@ -309,7 +321,10 @@ class TrackingMPC:
         # solve, is built on the first failure: most fatrop runs never need it, and
         # building it is a third of the start-up of a short run.
         self._solvers, self._buffers = {}, {}
-        self._buffer(backend)
+        self.backend_fallback = None   # why the requested backend was replaced, if it was
+        solver = self._make_solver(backend)   # may switch self.backend to "ipopt"
+        self._solvers[self.backend] = solver
+        self._buffers[self.backend] = self._make_buffer(solver)
         self._steady_eval = _Buffered(self.ocp.xbar)
         self._step_eval = _Buffered(model.function)
 
@@ -382,10 +397,21 @@ class TrackingMPC:
         return buf, trigger, ins, outs
 
     def _make_solver(self, backend):
+        # CasADi reports fatrop's structure detection row by row on sys.stderr; the
+        # outcome is summarised in one warning instead (a flood helps nobody)
+        log = io.StringIO()
         try:
-            return ca.nlpsol(f"mpc_{backend}", backend, self.ocp.nlp, self._solver_options(backend))
+            with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
+                return ca.nlpsol(f"mpc_{backend}", backend, self.ocp.nlp, self._solver_options(backend))
         except RuntimeError as exc:
-            raise ValueError(f"could not build the {backend} solver: {exc}") from exc
+            if backend == "ipopt":
+                raise ValueError(f"could not build the {backend} solver: {exc}") from exc
+            reason = _casadi_reason(exc)
+        self.backend_fallback = (f"backend {backend!r} cannot take this problem ({reason}); "
+                                 f"solving with IPOPT instead")
+        warnings.warn(self.backend_fallback, RuntimeWarning, stacklevel=4)
+        self.backend = "ipopt"
+        return self._make_solver("ipopt")
 
     # ------------------------------------------------------------------ solve
     def _terminal_law(self, x, x_bar, u_bar):
