@@ -182,6 +182,98 @@ class ConvexPolygon:
             raise ValueError(f"box needs xmin < xmax and ymin < ymax, got {vals.tolist()}")
         return cls([[xmin, ymin], [xmax, ymin], [xmax, ymax], [xmin, ymax]])
 
+    @classmethod
+    def regular(cls, n, radius, center=(0.0, 0.0), rotation=0.0):
+        """The regular n-gon inscribed in the circle of ``radius`` about ``center``.
+
+        Vertex k sits at angle ``rotation + 2 pi k / n`` (radians, from the x axis),
+        so ``rotation=0`` puts vertex 0 on the positive x axis.  A regular n-gon
+        with side length s has ``radius = s / (2 sin(pi / n))``.
+
+        Parameters
+        ----------
+        n : int
+            Number of vertices, n >= 3.
+        radius : float
+            Circumradius, finite and > 0.
+        center : (2,) array_like
+            Centre (also the polygon's centroid).
+        rotation : float
+            Angle of vertex 0 [rad].
+
+        Returns
+        -------
+        ConvexPolygon
+
+        Examples
+        --------
+        >>> pentagon = ConvexPolygon.regular(5, 1.0)
+        >>> len(pentagon.vertices), round(pentagon.area, 6)
+        (5, 2.377641)
+        """
+        if isinstance(n, bool) or not isinstance(n, (int, np.integer)):
+            raise TypeError(f"n must be an integer, got {type(n).__name__}")
+        if n < 3:
+            raise ValueError(f"a regular polygon needs n >= 3 vertices, got {n}")
+        if isinstance(radius, bool) or not isinstance(radius, (int, float, np.integer, np.floating)):
+            raise TypeError(f"radius must be a number, got {type(radius).__name__}")
+        radius = float(radius)
+        if not (np.isfinite(radius) and radius > 0):
+            raise ValueError(f"radius must be finite and > 0, got {radius!r}")
+        c = np.asarray(center, dtype=float)
+        if c.shape != (2,) or not np.all(np.isfinite(c)):
+            raise ValueError(f"center must be a finite (2,) point, got {np.asarray(center).tolist()!r}")
+        if isinstance(rotation, bool) or not isinstance(rotation, (int, float, np.integer, np.floating)):
+            raise TypeError(f"rotation must be a number (radians), got {type(rotation).__name__}")
+        rotation = float(rotation)
+        if not np.isfinite(rotation):
+            raise ValueError(f"rotation must be finite, got {rotation!r}")
+        t = rotation + 2.0 * np.pi * np.arange(n) / n
+        return cls(c + radius * np.column_stack([np.cos(t), np.sin(t)]))
+
+    def sample(self, M, rng=None):
+        """M points drawn independently and uniformly from the polygon.
+
+        Exact: a triangle of the fan from vertex 0 is chosen with probability
+        proportional to its area, then a uniform point in it (the square-root
+        map of two uniforms to barycentric coordinates).
+
+        Parameters
+        ----------
+        M : int
+            Number of points, M >= 0.
+        rng : numpy.random.Generator or int or None
+            Random generator, or a seed for ``numpy.random.default_rng``.
+
+        Returns
+        -------
+        (M, 2) ndarray
+
+        Examples
+        --------
+        >>> pts = ConvexPolygon.box(0, 0, 2, 1).sample(100, rng=0)
+        >>> pts.shape, bool(ConvexPolygon.box(0, 0, 2, 1).contains(pts).all())
+        ((100, 2), True)
+        """
+        if isinstance(M, bool) or not isinstance(M, (int, np.integer)):
+            raise TypeError(f"M must be an integer, got {type(M).__name__}")
+        if M < 0:
+            raise ValueError(f"M must be >= 0, got {M}")
+        if rng is None or isinstance(rng, (int, np.integer)) and not isinstance(rng, bool):
+            rng = np.random.default_rng(rng)
+        elif not isinstance(rng, np.random.Generator):
+            raise TypeError(f"rng must be a numpy.random.Generator, an int seed or None, "
+                            f"got {type(rng).__name__}")
+        v = self._vertices
+        o, a, b = v[0], v[1:-1] - v[0], v[2:] - v[0]
+        areas = np.abs(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0])
+        tri = rng.choice(len(areas), size=int(M), p=areas / areas.sum())
+        u, w = rng.random(int(M)), rng.random(int(M))
+        su = np.sqrt(u)
+        # barycentric (1 - sqrt(u), sqrt(u) (1 - w), sqrt(u) w) is uniform on a triangle
+        pts = o + (su * (1 - w))[:, None] * a[tri] + (su * w)[:, None] * b[tri]
+        return pts
+
     @property
     def vertices(self):
         """(n, 2) ndarray: the corners, counter-clockwise (read-only)."""

@@ -17,6 +17,7 @@ constraints), :class:`Unicycle` and the holonomic :class:`DragDoubleIntegrator`
 
 from __future__ import annotations
 
+import difflib
 import math
 import threading
 
@@ -62,6 +63,24 @@ def _as_vector(value, name, size=None, allow_inf=False):
     if np.any(bad):
         raise ValueError(f"{name} has non-finite entry at index {int(np.flatnonzero(bad)[0])}")
     return arr
+
+
+def _check_nonempty(A, b, what):
+    """Raise ``ValueError`` if ``{z : A z <= b}`` is empty (one LP, scipy's HiGHS)."""
+    if A.shape[0] == 0:
+        return
+    from scipy.optimize import linprog
+
+    # maximise the slack t of A z + t <= b, |t| <= 1: t* < 0 means no point meets every row
+    m, n = A.shape
+    norms = np.maximum(np.linalg.norm(A, axis=1), 1e-300)
+    c = np.zeros(n + 1)
+    c[-1] = -1.0
+    res = linprog(c, A_ub=np.hstack([A, norms[:, None]]), b_ub=b,
+                  bounds=[(None, None)] * n + [(None, 1.0)], method="highs")
+    if res.status == 2 or (res.status == 0 and -res.fun < -1e-9 * max(1.0, float(np.abs(b).max()))):
+        raise ValueError(f"the {what} is empty: no point satisfies all {m} rows"
+                         + (f" (the best point misses by {-(-res.fun):.3g})" if res.status == 0 else ""))
 
 
 def box_polytope(lower, upper, names=None):
@@ -147,6 +166,15 @@ class Model:
     state_names, input_names : sequence of str, optional
     state_labels, input_labels : sequence of str, optional
         One label per constraint row, used in error messages.
+    state_bounds, input_bounds : dict or (lower, upper), optional
+        Box bounds appended to the polytope rows, so boxes need no hand-written
+        rows: a dict from a name of ``state_names`` / ``input_names`` (or an
+        integer index) to ``(lower, upper)``, e.g. ``{"v": (-0.5, 0.5)}``, or a
+        pair of ``(nx,)`` / ``(nu,)`` arrays.  ``-inf`` / ``inf`` (or None) leave
+        a side open.
+    dt : float, optional
+        Sampling time [s] of the discrete-time map (metadata, e.g. for
+        time-varying densities); :meth:`from_continuous` sets it.
 
     Attributes
     ----------
@@ -155,15 +183,15 @@ class Model:
     A_x, b_x, A_u, b_u : ndarray
     function : casadi.Function
         ``f`` traced on SX, ``(x, u) -> x+``.
+    dt : float or None
+        Sampling time [s], where known.
     """
-
-    # default smoothing eps of TrackingMPC's norm target cost for this model
-    mpc_norm_epsilon = 1e-5
 
     def __init__(self, f, nx, nu, C, A_x=None, b_x=None, A_u=None, b_u=None,
                  steady_state=None, n_steady=0, steady_lower=None, steady_upper=None,
                  name="model", state_names=None, input_names=None,
-                 state_labels=None, input_labels=None):
+                 state_labels=None, input_labels=None, state_bounds=None, input_bounds=None,
+                 dt=None):
         if not callable(f):
             raise ValueError("f must be callable f(x, u)")
         for label, val in (("nx", nx), ("nu", nu), ("n_steady", n_steady)):
@@ -174,9 +202,23 @@ class Model:
         self.state_names = self._names(state_names, self.nx, "x", "state_names")
         self.input_names = self._names(input_names, self.nu, "u", "input_names")
         self.C = _as_matrix(C, "C", cols=self.nx)
+        if self.C.shape[0] != 2 or np.linalg.matrix_rank(self.C) != 2:
+            raise ValueError(f"C must select the robot's 2 planar position coordinates from its {self.nx} "
+                             f"states (shape (2, {self.nx}), rank 2; e.g. the first two rows of "
+                             f"np.eye({self.nx})), got shape {self.C.shape}"
+                             + (f" of rank {np.linalg.matrix_rank(self.C)}" if self.C.shape[0] == 2 else ""))
         self.p = self.C.shape[0]
+        if dt is not None:
+            dt = _positive(dt, "dt")
+        self.dt = dt
         self.A_x, self.b_x, self.state_labels = self._polytope(A_x, b_x, self.nx, "A_x", "b_x", state_labels)
         self.A_u, self.b_u, self.input_labels = self._polytope(A_u, b_u, self.nu, "A_u", "b_u", input_labels)
+        self.A_x, self.b_x, self.state_labels = self._with_bounds(
+            self.A_x, self.b_x, self.state_labels, state_bounds, self.state_names, "state_bounds")
+        self.A_u, self.b_u, self.input_labels = self._with_bounds(
+            self.A_u, self.b_u, self.input_labels, input_bounds, self.input_names, "input_bounds")
+        _check_nonempty(self.A_x, self.b_x, "state constraint set X = {x : A_x x <= b_x}")
+        _check_nonempty(self.A_u, self.b_u, "input constraint set U = {u : A_u u <= b_u}")
         self._f = f
         xs, us = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu)
         try:
@@ -206,7 +248,14 @@ class Model:
             try:
                 xb, ub = steady_state(rs, ss)
             except Exception as exc:
-                raise ValueError(f"steady_state(r, s) could not be evaluated on CasADi symbols: {exc}") from exc
+                hint = ""
+                if self.n_steady == 0:
+                    hint = ("; n_steady = 0, so s is empty: if steady_state uses s (e.g. s[0] for a "
+                            "free heading), pass n_steady=<number of entries of s> (and "
+                            "steady_lower/steady_upper for its box)")
+                first = str(exc).strip().splitlines()[-1] if str(exc).strip() else type(exc).__name__
+                raise ValueError(f"steady_state(r, s) could not be evaluated on CasADi symbols "
+                                 f"(r of size {self.p}, s of size {self.n_steady}): {first}{hint}") from exc
             xb, ub = ca.vec(ca.SX(xb)), ca.vec(ca.SX(ub))
             if xb.numel() != self.nx or ub.numel() != self.nu:
                 raise ValueError(f"steady_state(r, s) must return (x_bar (nx={self.nx}), u_bar (nu={self.nu})), "
@@ -214,6 +263,87 @@ class Model:
             self.steady_function = ca.Function(f"{self.name}_steady", [rs, ss], [xb, ub],
                                                ["r", "s"], ["x_bar", "u_bar"])
             self._check_steady_parametrisation()
+
+    @classmethod
+    def from_continuous(cls, f, nx, nu, dt, method="rk4", C=None, substeps=1, **options):
+        """A discrete-time model from continuous dynamics ``dx/dt = f(x, u)``.
+
+        The input is held constant over each sampling interval (zero-order hold)
+        and the ODE is integrated with ``substeps`` fixed steps of ``method``; the
+        result is an ordinary :class:`Model` (its ``function`` is the discrete map).
+
+        Parameters
+        ----------
+        f : callable
+            ``f(x, u) -> (nx,)`` time derivative, written with CasADi operations.
+        nx, nu : int
+            State and input sizes.
+        dt : float
+            Sampling time [s], > 0 (stored as ``model.dt``).
+        method : {"rk4", "euler"}
+            Classical 4th-order Runge-Kutta (default) or explicit Euler.
+        C : (2, nx) array_like, optional
+            Position selector; default: the first two states are the position.
+        substeps : int
+            Integration steps per sampling interval (>= 1).
+        **options
+            Any other :class:`Model` argument (``state_bounds``, ``input_bounds``,
+            ``A_x``/``b_x``, ``steady_state``, ``name``, ``state_names``, ...).
+
+        Returns
+        -------
+        Model
+
+        Examples
+        --------
+        A differential-drive robot with states (px, py, theta, v) and inputs (a, omega):
+
+        >>> import casadi as ca
+        >>> def xdot(x, u):
+        ...     return ca.vertcat(x[3] * ca.cos(x[2]), x[3] * ca.sin(x[2]), u[1], u[0])
+        >>> robot = Model.from_continuous(xdot, 4, 2, dt=0.1,
+        ...                               state_names=["px", "py", "theta", "v"],
+        ...                               input_names=["a", "omega"],
+        ...                               state_bounds={"v": (-0.5, 0.5)},
+        ...                               input_bounds={"a": (-1, 1), "omega": (-2, 2)})
+        >>> robot.dt, robot.step([0, 0, 0, 0.5], [0, 0]).round(6).tolist()
+        (0.1, [0.05, 0.0, 0.0, 0.5])
+        """
+        if not callable(f):
+            raise TypeError(f"f must be callable f(x, u), got {type(f).__name__}")
+        for label, val in (("nx", nx), ("nu", nu), ("substeps", substeps)):
+            if isinstance(val, bool) or not isinstance(val, (int, np.integer)):
+                raise TypeError(f"{label} must be an integer, got {type(val).__name__}")
+            if val < 1:
+                raise ValueError(f"{label} must be >= 1, got {val}")
+        if isinstance(dt, bool) or not isinstance(dt, (int, float, np.integer, np.floating)):
+            raise TypeError(f"dt must be a number (seconds), got {type(dt).__name__}")
+        dt = _positive(dt, "dt")
+        if method not in ("rk4", "euler"):
+            raise ValueError(f"method must be 'rk4' or 'euler', got {method!r}")
+        if "dt" in options:
+            raise TypeError("dt is given twice")
+        h = dt / int(substeps)
+
+        def fc(x, u):
+            return ca.vec(ca.SX(f(x, u))) if not isinstance(x, ca.MX) else ca.vec(f(x, u))
+
+        def step(x, u):
+            for _ in range(int(substeps)):
+                if method == "euler":
+                    x = x + h * fc(x, u)
+                else:
+                    k1 = fc(x, u)
+                    k2 = fc(x + h / 2 * k1, u)
+                    k3 = fc(x + h / 2 * k2, u)
+                    k4 = fc(x + h * k3, u)
+                    x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+            return x
+
+        if C is None:
+            C = _selector(int(nx)) if nx >= 2 else np.eye(2, int(nx))
+        options.setdefault("name", "continuous_model")
+        return cls(step, int(nx), int(nu), C, dt=dt, **options)
 
     # ----------------------------------------------------------------- helpers
     @staticmethod
@@ -239,6 +369,50 @@ class Model:
         if len(labels) != A.shape[0]:
             raise ValueError(f"{len(labels)} labels given for {A.shape[0]} rows of {nameA}")
         return A, b, labels
+
+    @staticmethod
+    def _with_bounds(A, b, labels, bounds, names, what):
+        """Append the rows of a box given by name (dict) or as ``(lower, upper)`` arrays."""
+        if bounds is None:
+            return A, b, labels
+        n = A.shape[1]
+        lower, upper = np.full(n, -np.inf), np.full(n, np.inf)
+        if isinstance(bounds, dict):
+            for key, pair in bounds.items():
+                if isinstance(key, (int, np.integer)) and not isinstance(key, bool):
+                    if not 0 <= key < n:
+                        raise ValueError(f"{what}: index {key} out of range for {n} coordinates")
+                    j = int(key)
+                elif isinstance(key, str):
+                    if key not in names:
+                        close = difflib.get_close_matches(key, names, n=1)
+                        raise ValueError(f"{what}: unknown name {key!r}"
+                                         + (f" (did you mean {close[0]!r}?)" if close else "")
+                                         + f"; names are {names}")
+                    j = names.index(key)
+                else:
+                    raise TypeError(f"{what}: keys must be names or indices, got {type(key).__name__}")
+                try:
+                    lo, hi = pair
+                except (TypeError, ValueError):
+                    raise ValueError(f"{what}[{key!r}] must be a pair (lower, upper), got {pair!r}") from None
+                lower[j] = -np.inf if lo is None else float(lo)
+                upper[j] = np.inf if hi is None else float(hi)
+        else:
+            try:
+                lo, hi = bounds
+            except (TypeError, ValueError):
+                raise ValueError(f"{what} must be a dict name -> (lower, upper) or a pair "
+                                 f"(lower ({n},), upper ({n},))") from None
+            lower = _as_vector(np.where(np.equal(lo, None), -np.inf, lo) if np.ndim(lo) else lo,
+                               f"{what} lower", n, allow_inf=True)
+            upper = _as_vector(np.where(np.equal(hi, None), np.inf, hi) if np.ndim(hi) else hi,
+                               f"{what} upper", n, allow_inf=True)
+        for j in range(n):
+            if np.isnan(lower[j]) or np.isnan(upper[j]):
+                raise ValueError(f"{what}: bound of {names[j]} is NaN")
+        Ab, bb, lb = box_polytope(lower, upper, names)   # raises on lower > upper, naming it
+        return np.vstack([A, Ab]), np.concatenate([b, bb]), list(labels) + lb
 
     def _check_steady_parametrisation(self):
         rng = np.random.default_rng(0)
@@ -364,6 +538,34 @@ class Model:
         new.state_labels = self.state_labels + [f"region facet {j}" for j in range(A.shape[0])]
         return new
 
+    def position_bounds(self):
+        """Bounding box of the positions the state constraints allow, ``{C x : A_x x <= b_x}``.
+
+        Four LPs (scipy's HiGHS); a side the constraints leave open is infinite.
+
+        Returns
+        -------
+        lower, upper : (2,) ndarray
+        """
+        cached = self.__dict__.get("_position_bounds")
+        if cached is not None and cached[0] is self.A_x:
+            return cached[1].copy(), cached[2].copy()
+        lower, upper = np.full(self.p, -np.inf), np.full(self.p, np.inf)
+        if self.A_x.shape[0]:
+            from scipy.optimize import linprog
+
+            for j in range(self.p):
+                for sign in (1.0, -1.0):
+                    res = linprog(sign * self.C[j], A_ub=self.A_x, b_ub=self.b_x,
+                                  bounds=[(None, None)] * self.nx, method="highs")
+                    if res.status == 0:
+                        if sign > 0:
+                            lower[j] = res.fun
+                        else:
+                            upper[j] = -res.fun
+        self.__dict__["_position_bounds"] = (self.A_x, lower, upper)
+        return lower.copy(), upper.copy()
+
     def _residual(self, A, b, z, n, name):
         z = np.asarray(z, dtype=float)
         if z.shape[-1:] != (n,):
@@ -417,7 +619,8 @@ class Model:
         state = dict(self.__dict__)
         state.pop("_f", None)
         state.pop("_steady", None)
-        state.pop("_step_local", None)  # per-thread evaluation buffers are rebuilt on demand
+        state.pop("_step_local", None)
+        state.pop("_position_bounds", None)  # per-thread evaluation buffers are rebuilt on demand
         return state
 
     def __setstate__(self, state):
@@ -496,7 +699,7 @@ class Bicycle(Model):
                          n_steady=2, steady_lower=[-theta_max, -gamma_max],
                          steady_upper=[theta_max, gamma_max], name="bicycle",
                          state_names=names, input_names=["v", "delta"],
-                         state_labels=lx, input_labels=lu)
+                         state_labels=lx, input_labels=lu, dt=self.Ts)
 
 
 class Unicycle(Model):
@@ -531,7 +734,7 @@ class Unicycle(Model):
         super().__init__(f, 3, 2, _selector(3), A_x, b_x, A_u, b_u, steady_state=steady,
                          n_steady=1, steady_lower=[-theta_max], steady_upper=[theta_max],
                          name="unicycle", state_names=names, input_names=["v", "omega"],
-                         state_labels=lx, input_labels=lu)
+                         state_labels=lx, input_labels=lu, dt=self.Ts)
 
 
 class DragDoubleIntegrator(Model):
@@ -548,10 +751,6 @@ class DragDoubleIntegrator(Model):
     ``|v_i| <= v_max``, ``|a_i| <= a_max``.  Steady states ``x_bar = (r, 0, 0)``,
     ``u_bar = 0`` (no free parameter).
 
-    :class:`mpcc.TrackingMPC` smooths its norm target cost with eps = 1e-3 for
-    this model by default (``mpc_norm_epsilon``) instead of the 1e-5 of the
-    other models.
-
     Parameters
     ----------
     Ts : float
@@ -560,11 +759,6 @@ class DragDoubleIntegrator(Model):
         Quadratic drag coefficient (>= 0).
     v_max, a_max : float
     """
-
-    # TrackingMPC's default smoothing of the norm target cost for this model: the
-    # holonomic robot's optimum sits on the norm's kink, where 1e-5 stalled IPOPT
-    # (see TrackingMPC, norm_epsilon)
-    mpc_norm_epsilon = 1e-3
 
     def __init__(self, Ts=0.1, drag=0.5, v_max=1.0, a_max=1.0):
         self.Ts = _positive(Ts, "Ts")
@@ -589,7 +783,7 @@ class DragDoubleIntegrator(Model):
         A_u, b_u, lu = box_polytope([-a_max, -a_max], [a_max, a_max], ["ax", "ay"])
         super().__init__(f, 4, 2, _selector(4), A_x, b_x, A_u, b_u, steady_state=steady,
                          n_steady=0, name="drag_double_integrator", state_names=names,
-                         input_names=["ax", "ay"], state_labels=lx, input_labels=lu)
+                         input_names=["ax", "ay"], state_labels=lx, input_labels=lu, dt=self.Ts)
 
 
 def check_position_invariance(model, samples=200, scale=1.0, seed=0):

@@ -26,7 +26,7 @@ import numpy as np
 from ._ocp import build_stage_ocp
 from .models import Model
 
-__all__ = ["ClosedLoop", "MPCSolution", "TrackingMPC", "closed_loop"]
+__all__ = ["ClosedLoop", "MPCSolution", "TrackingMPC", "closed_loop", "default_norm_epsilon"]
 
 TERMINALS = ("steady-state", "ellipsoid", "none")
 TARGET_COSTS = ("norm", "quadratic")
@@ -113,6 +113,30 @@ class _Buffered:
             a[:] = v
         self.trigger()
         return [o.copy() for o in self.outs]
+
+
+NORM_EPSILON_SCALE = 1e-3
+"""Default smoothing of the norm target cost, relative to the size of the position set."""
+
+
+def default_norm_epsilon(model):
+    """Default ``norm_epsilon``: ``1e-3`` times the diagonal of the positions' bounding box.
+
+    The box is that of ``{C x : A_x x <= b_x}`` (the region, once
+    ``model.with_region`` added it); for a model whose positions are unbounded
+    it is 1e-3 (position units).  See ``norm_epsilon`` of :class:`TrackingMPC`.
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    float
+    """
+    lo, hi = model.position_bounds()
+    diag = float(np.linalg.norm(hi - lo))
+    return NORM_EPSILON_SCALE * diag if np.isfinite(diag) and diag > 0 else NORM_EPSILON_SCALE
 
 
 def _casadi_reason(exc):
@@ -271,7 +295,7 @@ class TrackingMPC:
         if not (np.isfinite(target_weight) and target_weight >= 0):
             raise ValueError(f"target_weight must be finite and non-negative, got {target_weight}")
         if norm_epsilon is None:
-            norm_epsilon = model.mpc_norm_epsilon
+            norm_epsilon = default_norm_epsilon(model)
         norm_epsilon = float(norm_epsilon)
         if not (np.isfinite(norm_epsilon) and norm_epsilon > 0):
             raise ValueError(f"norm_epsilon must be positive, got {norm_epsilon}")

@@ -23,8 +23,12 @@ GRID = np.array([(0.25, 0.25), (0.25, 0.75), (0.75, 0.25), (0.75, 0.75)])
 
 
 def test_default_norm_epsilon_is_the_documented_one():
+    # 1e-3 times the diagonal of the positions' bounding box, whatever the model
     model = DragDoubleIntegrator().with_region(ConvexPolygon.box(0, 0, 1, 1))
-    assert TrackingMPC(model).norm_epsilon == 1e-3
+    assert TrackingMPC(model).norm_epsilon == 1e-3 * np.sqrt(2)
+    big = DragDoubleIntegrator().with_region(ConvexPolygon.box(-3, 1, 1, 4))
+    assert TrackingMPC(big).norm_epsilon == np.float64(1e-3 * 5.0)
+    assert TrackingMPC(DragDoubleIntegrator()).norm_epsilon == 1e-3   # no region: unbounded
 
 
 def test_drag_double_integrator_fleet_has_no_solver_failure_and_reaches_the_grid():
