@@ -75,13 +75,31 @@ def _positive(value, name, upper=None):
     return v
 
 
-def check_proposition1(T, positions, region, density=None, iterations=50, tol=1e-9):
+def check_proposition1(T, positions=None, region=None, density=None, iterations=50, tol=1e-9,
+                       gate_slack=None):
     """Iterate a map and check conditions (1) and (2) of Proposition 1 at each iterate.
+
+    Called with a :class:`mpcc.FleetResult` instead of a map,
+    ``check_proposition1(result)``, it checks the closed loop of Algorithm 1 itself:
+    the map T is "the positions at the next reference update", and the checked
+    iterates are the run's reference-update instants ``t_0 = 0`` and ``t_m = k + 1``
+    for every ``k`` with ``result.updated[k]``.  Between consecutive instants,
+    with ``p = positions[t_m]``, ``c = c(p)`` (the references set there) and
+    ``T(p) = positions[t_{m+1}]``, condition (1) reads
+    ``||T_i(p) - c_i|| <= ||p_i - c_i|| + s`` and condition (2)
+    ``||T_j(p) - c_j|| < ||p_j - c_j|| - s`` for some j unless p is centroidal to
+    ``tol``.  The slack ``s`` is ``gate_slack`` (default: the gate tolerance the run
+    used, ``result.metadata["gate_tol"]``, at least 1e-12 D); a robot within the
+    run's ``settle_radius`` of its reference (``result.metadata``, 0 for the paper's
+    gate) satisfies (1) by definition, which is the documented relaxation of that
+    gate.  The last instant has no successor and is not checked.  The centroids
+    are the run's own (``result.centroids``), recomputed and compared when
+    ``density`` is given (or the run was uniform).
 
     Parameters
     ----------
-    T : callable
-        ``T(p) -> (M, 2)`` for positions ``p`` of shape (M, 2).
+    T : callable or FleetResult
+        ``T(p) -> (M, 2)`` for positions ``p`` of shape (M, 2), or a finished run.
     positions : (M, 2) array_like
         The start p(0) in ``region``.
     region : ConvexPolygon
@@ -105,8 +123,15 @@ def check_proposition1(T, positions, region, density=None, iterations=50, tol=1e
     >>> check_proposition1(lloyd_map(Q), p0, Q, iterations=80).holds
     True
     """
+    if _is_fleet_result(T):
+        if positions is not None or region is not None:
+            raise TypeError("check_proposition1(result) takes the FleetResult alone "
+                            "(positions and region come from the run)")
+        return _check_fleet_result(T, density, tol, gate_slack)
     if not callable(T):
         raise ValueError(f"T must be a callable map from (M, 2) positions to (M, 2), got {type(T).__name__}")
+    if positions is None or region is None:
+        raise TypeError("check_proposition1(T, positions, region, ...) needs positions and region")
     iterations = _check_int(iterations, "iterations", 1)
     tol = _check_tol(tol)
     p = _check_positions(positions, region)
@@ -148,6 +173,66 @@ def check_proposition1(T, positions, region, density=None, iterations=50, tol=1e
                               dist_T=np.array(d_T), dist_p=np.array(d_p), positions=np.array(path),
                               costs=np.array(costs), converged=converged, maps_into_region=maps_in,
                               message=message, tol=tol)
+
+
+def _is_fleet_result(obj):
+    return all(hasattr(obj, a) for a in ("updated", "positions", "references", "centroids", "metadata"))
+
+
+def _check_fleet_result(result, density, tol, gate_slack):
+    from .geometry import ConvexPolygon
+
+    tol = _check_tol(tol)
+    region = ConvexPolygon(result.region)
+    P = np.asarray(result.positions, dtype=float)
+    updated = np.asarray(result.updated, dtype=bool)
+    D = region.diameter
+    md = dict(result.metadata or {})
+    if gate_slack is None:
+        gate_slack = float(md.get("gate_tol") or 0.0)
+    gate_slack = max(float(gate_slack), _ROUNDING * D)
+    settle = float(md.get("settle_radius") or 0.0)
+    instants = np.concatenate([[0], np.flatnonzero(updated) + 1]).astype(int)
+    cents = np.asarray(result.centroids, dtype=float)
+    message = ""
+    recompute = density is not None or md.get("density") is None
+    if recompute:
+        worst = 0.0
+        for t in instants:
+            c = _centroids_and_cost(P[t], region, density, check=False)[0]
+            worst = max(worst, float(np.max(np.abs(c - cents[t]))))
+            cents[t] = c
+        if worst > 1e-9 * D:
+            message = f"the run's stored centroids differ from recomputed ones by {worst:.3g}; "
+    refs = np.asarray(result.references, dtype=float)
+    mismatch = [int(t) for t in instants if np.max(np.abs(refs[t] - cents[t])) > 1e-9 * D]
+    if mismatch:
+        message += f"references differ from the centroids at update instants {mismatch[:5]}; "
+    slack = tol * D
+    d_T, d_p, violations = [], [], []
+    for m in range(len(instants) - 1):
+        a, b = instants[m], instants[m + 1]
+        c = cents[a]
+        dp = np.linalg.norm(P[a] - c, axis=1)
+        dt = np.linalg.norm(P[b] - c, axis=1)
+        d_T.append(dt)
+        d_p.append(dp)
+        bad1 = (dt > dp + gate_slack) & (dt > settle)
+        violations += [(m, int(i), 1) for i in np.flatnonzero(bad1)]
+        if not np.all(dp <= slack) and not np.any(dt < dp - gate_slack):
+            violations.append((m, -1, 2))
+    A, bvec = region.halfspaces()
+    inside = bool(np.all((P[instants] @ A.T - bvec).max(axis=2) <= max(slack, 1e-9 * D)))
+    last = instants[-1]
+    converged = bool(np.all(np.linalg.norm(P[last] - cents[last], axis=1) <= slack))
+    costs = np.asarray(result.costs, dtype=float)[instants]
+    message += (f"{len(instants) - 1} reference updates checked (slack {gate_slack:.3g}"
+                + (f", settle radius {settle:.3g}" if settle else "") + ")")
+    M = P.shape[1]
+    return Proposition1Report(holds=inside and not violations and not mismatch, violations=violations,
+                              dist_T=np.array(d_T).reshape(-1, M), dist_p=np.array(d_p).reshape(-1, M),
+                              positions=P[instants], costs=costs, converged=converged,
+                              maps_into_region=inside, message=message, tol=tol)
 
 
 def _centroid_fn(region, density):
