@@ -161,6 +161,41 @@ class FleetResult:
     metadata: dict = field(default_factory=dict)
     """Set-up and provenance: backend, horizon, options, models, versions, wall time."""
 
+    # -- how the run ended, equality ---------------------------------------
+    @property
+    def stop_reason(self) -> str:
+        """str: why the run ended: ``"completed"`` (all iterations), ``"tol"`` (centroidal
+        to the ``tol`` of :func:`simulate_mpcc`), ``"callback"`` (the callback returned
+        True), ``"interrupted"`` (KeyboardInterrupt) or ``"error: <exception>"``."""
+        return str(self.metadata.get("stop_reason", "completed"))
+
+    @property
+    def stopped_early(self) -> bool:
+        """bool: the run ended before its requested iterations."""
+        return self.stop_reason != "completed"
+
+    def __eq__(self, other):
+        """Same arrays (NaN equal to NaN) and the same metadata; never raises."""
+        if not isinstance(other, FleetResult):
+            return NotImplemented
+        for f in dataclasses.fields(self):
+            a, b = getattr(self, f.name), getattr(other, f.name)
+            if f.name == "metadata":
+                try:
+                    if _jsonable(a) != _jsonable(b):
+                        return False
+                except Exception:
+                    return False
+                continue
+            a, b = np.asarray(a), np.asarray(b)
+            if a.shape != b.shape or a.dtype.kind != b.dtype.kind:
+                return False
+            if not np.array_equal(a, b, equal_nan=a.dtype.kind in "fc"):
+                return False
+        return True
+
+    __hash__ = None
+
     # -- derived sizes ------------------------------------------------------
     @property
     def iterations(self) -> int:
@@ -193,7 +228,7 @@ class FleetResult:
             (over every applied state and input, against the constraints of
             the robot's model with the region added), ``solve_time_median_ms``,
             ``solve_time_p95_ms``, ``solve_time_max_ms``, ``backend``,
-            ``horizon``, ``wall_time_s``.
+            ``horizon``, ``wall_time_s``, ``stop_reason``.
         """
         K = self.iterations
         times_ms = 1e3 * self.solve_times.ravel()
@@ -223,6 +258,7 @@ class FleetResult:
             "backend": md.get("backend"),
             "horizon": md.get("horizon"),
             "wall_time_s": md.get("wall_time_s"),
+            "stop_reason": self.stop_reason,
         }
 
     # -- plots (the paper's figures) -----------------------------------------
@@ -480,7 +516,10 @@ class _Agent:
 
 # options of simulate_mpcc itself (everything else goes to TrackingMPC)
 _FLEET_OPTIONS = ("parallel", "gate_tol", "robot_options", "callback", "record_predictions",
-                  "optimal_cost")
+                  "optimal_cost", "tol", "settle_radius")
+# keyword arguments of simulate_mpcc itself, listed in the unknown-option message
+_SIMULATE_ARGS = ("density", "iterations", "horizon", "backend", "progress", "checkpoint",
+                  "checkpoint_every", "seed")
 
 
 def _mpc_option_names():
@@ -498,9 +537,14 @@ def _check_mpc_options(options, where):
         return
     unknown = sorted(set(options) - names)
     if unknown:
+        import difflib
+
+        accepted = sorted(set(names) | set(_FLEET_OPTIONS) | set(_SIMULATE_ARGS))
+        hints = [f"{u!r} -> did you mean {m[0]!r}?" for u in unknown
+                 for m in [difflib.get_close_matches(u, accepted, n=1)] if m]
         raise TypeError(
-            f"simulate_mpcc() got unknown option(s) {unknown}{where}; accepted: "
-            f"{sorted(names - {'horizon', 'backend'}) + sorted(_FLEET_OPTIONS)}"
+            f"simulate_mpcc() got unknown option(s) {unknown}{where}"
+            + (f" ({'; '.join(hints)})" if hints else "") + f"; accepted: {accepted}"
         )
 
 
@@ -565,7 +609,25 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             ``4_parallel_speedup``).  A process pool is not offered.
         ``callback`` : callable(k, result_so_far)
             Called after every iteration with a truncated FleetResult view
-            (e.g. for live plots); must not mutate it.
+            (e.g. for live plots); must not mutate it.  Returning ``True``
+            stops the run (``stop_reason "callback"``).  An exception raised
+            in it (or anywhere in the loop) propagates with the FleetResult
+            of the iterations done attached as ``exc.result``
+            (``stop_reason "error: ..."``); ``KeyboardInterrupt`` returns that
+            result (``stop_reason "interrupted"``) with a warning.
+        ``tol`` : float or None
+            Stop once the fleet is centroidal to ``tol``: after an iteration
+            with ``max_i ||p_i - c_i(p)|| <= tol * D`` (D the region's
+            diameter; relative, as in :func:`mpcc.lloyd` and
+            :func:`mpcc.check_proposition1`), ``stop_reason "tol"``.
+        ``settle_radius`` : float, default 0
+            Documented relaxation of the gate (Algorithm 1, line 8), in
+            position units: a robot within ``settle_radius`` of its reference
+            never blocks an update, so nonholonomic robots that oscillate by a
+            few cm around their references while parking do not stall the
+            fleet.  Condition (1) of Proposition 1 then holds up to
+            ``settle_radius`` (:func:`mpcc.check_proposition1` applies it
+            from the result's metadata); 0 is the paper's gate.
         ``record_predictions`` : bool, default True
             Store each robot's predicted horizon per iteration.
         ``optimal_cost`` : float
@@ -673,6 +735,17 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     callback = fleet_opts.get("callback")
     if callback is not None and not callable(callback):
         raise ValueError("callback must be callable(k, result)")
+    stop_tol = fleet_opts.get("tol")
+    if stop_tol is not None:
+        if isinstance(stop_tol, bool) or not isinstance(stop_tol, (int, float, np.integer, np.floating)):
+            raise TypeError(f"tol must be a number or None, got {type(stop_tol).__name__}")
+        stop_tol = float(stop_tol)
+        if not (np.isfinite(stop_tol) and stop_tol >= 0):
+            raise ValueError(f"tol must be finite and >= 0, got {stop_tol!r}")
+    settle = fleet_opts.get("settle_radius")
+    settle = 0.0 if settle is None else float(settle)
+    if not (np.isfinite(settle) and settle >= 0):
+        raise ValueError(f"settle_radius must be finite and >= 0, got {settle!r}")
 
     md = {
         "algorithm": "Algorithm 1 (Carron & Zeilinger 2020)",
@@ -683,6 +756,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         "models": [getattr(m, "name", type(m).__name__) for m in models],
         "density": None if density is None else repr(density),
         "gate_tol": gate_tol,
+        "settle_radius": settle,
+        "tol": stop_tol,
         "seed": seed,
         "optimal_cost": fleet_opts.get("optimal_cost"),
         "versions": package_versions(),
@@ -765,13 +840,15 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         return [agents[i].act(r[i]) for i in group]
     t_start = time.perf_counter()
 
-    def result_view(k_done):
+    def result_view(k_done, stop_reason=None):
         view = {n: (a if n == "region" else a[: k_done + (1 if a.shape[0] == K + 1 else 0)])
                 for n, a in arr.items()}
         wall = wall_before + time.perf_counter() - t_start
-        return FleetResult(**view, metadata={**md, "wall_time_s": wall, "complete": k_done == K})
+        extra = {} if stop_reason is None else {"stop_reason": stop_reason}
+        return FleetResult(**view, metadata={**md, "wall_time_s": wall, "complete": k_done == K, **extra})
 
     bar = None
+    k_done, stop_reason = start, "completed"
     try:
         if progress:
             from tqdm.auto import tqdm
@@ -806,7 +883,13 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             arr["positions"][k + 1] = p
             arr["centroids"][k + 1] = c
             arr["costs"][k + 1] = h
-            if reference_gate(np.linalg.norm(p - r, axis=1), e, tol=gate_tol):
+            dist = np.linalg.norm(p - r, axis=1)
+            if settle > 0:
+                # documented relaxation of line 8: a robot within settle_radius of its
+                # reference never blocks an update (it still counts as progress only
+                # by a genuine decrease)
+                dist = np.where(dist <= settle, np.minimum(dist, e), dist)
+            if reference_gate(dist, e, tol=gate_tol):
                 r = c.copy()
                 e = np.linalg.norm(p - r, axis=1)
                 arr["updated"][k] = True
@@ -814,10 +897,29 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             arr["errors"][k + 1] = e
             if bar is not None:
                 bar.update(1)
+            k_done = k + 1
             if checkpoint is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == K):
                 _save_checkpoint(checkpoint, result_view(k + 1), agents)
-            if callback is not None:
-                callback(k, result_view(k + 1))
+            if callback is not None and callback(k, result_view(k + 1)) is True:
+                stop_reason = "callback"
+                break
+            if stop_tol is not None and np.max(np.linalg.norm(p - c, axis=1)) <= stop_tol * diameter:
+                stop_reason = "tol"
+                break
+    except KeyboardInterrupt:
+        stop_reason = "interrupted"
+        import warnings
+
+        warnings.warn(f"simulate_mpcc interrupted after {k_done} of {K} iterations; "
+                      "returning the partial FleetResult (stop_reason 'interrupted')",
+                      RuntimeWarning, stacklevel=2)
+    except Exception as exc:
+        # the iterations done are not lost: the exception carries them
+        try:
+            exc.result = result_view(k_done, f"error: {type(exc).__name__}: {exc}"[:300])
+        except Exception:  # an exception type that refuses attributes
+            pass
+        raise
     finally:
         if bar is not None:
             bar.close()
@@ -825,8 +927,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             executor.shutdown()
     if checkpoint is not None and start == K and resumed is not None:
         pass  # nothing ran; the checkpoint already holds the whole run
-    result = result_view(K)
-    return result
+    return result_view(k_done, stop_reason)
 
 
 def _check_int(value, name, minimum):
