@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from mpcc import Bicycle, ConvexPolygon, DragDoubleIntegrator, Model, TrackingMPC, Unicycle
-from mpcc.mpc import closed_loop
+from mpcc.control.mpc import closed_loop
 
 
 def diff_drive():

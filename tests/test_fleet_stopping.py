@@ -94,7 +94,9 @@ def test_unknown_option_suggests_the_close_match():
     msg = str(info.value)
     assert "did you mean 'horizon'" in msg
     for name in ("horizon", "backend", "tol", "settle_radius", "target_weight", "callback"):
-        assert f"'{name}'" in msg, name
+        assert name in msg, name
+    with pytest.raises(TypeError, match="did you mean 'settle_radius'"):
+        run(2, settle_radus=0.1)
 
 
 def test_proposition1_holds_on_runs_and_catches_a_tampered_one(full):

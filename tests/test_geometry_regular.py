@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from mpcc import ConvexPolygon
 
-from test_geometry_reference import random_convex_polygon
+from geometry_reference import random_convex_polygon
 
 finite = st.floats(-50, 50, allow_nan=False)
 
