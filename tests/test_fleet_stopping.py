@@ -121,3 +121,27 @@ def test_settle_radius_is_recorded_and_proposition1_uses_it():
         run(1, settle_radius=-1.0)
     with pytest.raises(ValueError, match="tol"):
         run(1, tol=-0.1)
+
+
+def test_heterogeneous_fleet_plot_distinguishes_robot_types():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    x0 = np.c_[P0, np.zeros((4, 2))]
+    # a mixed fleet must share nx: two bicycles and two bicycle-sized models of another name
+    other = Bicycle(L=0.01)
+    other.name = "long_bicycle"
+    res = simulate_mpcc([Bicycle(), other, Bicycle(), other], x0, SQUARE, iterations=3,
+                        backend="fatrop", progress=False)
+    assert res.metadata["models"] == ["bicycle", "long_bicycle", "bicycle", "long_bicycle"]
+    fig, ax = plt.subplots()
+    assert res.plot_trajectories(ax=ax) is ax
+    labels = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert "bicycle (2)" in labels and "long_bicycle (2)" in labels
+    assert any("(long_bicycle)" in s for s in labels)
+    styles = {line.get_linestyle() for line in ax.lines if line.get_label()[:7] == "robot 1"
+              or line.get_label()[:7] == "robot 2"}
+    assert len(styles) == 2
+    plt.close(fig)

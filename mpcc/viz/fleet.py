@@ -161,6 +161,10 @@ def plot_cost_gap(result, ax=None, optimal_cost=None):
 def plot_trajectories(result, ax=None, density=None):
     """Figure 3: trajectories (dotted), final Voronoi cells and centroids.
 
+    A heterogeneous fleet (``result.metadata["models"]`` names more than one
+    model) gets one line style and one final-position marker per robot type,
+    with the types in the legend.
+
     Returns
     -------
     matplotlib Axes
@@ -168,12 +172,24 @@ def plot_trajectories(result, ax=None, density=None):
     ax = plot_snapshot(result, result.iterations, ax=ax, density=density,
                        title=f"trajectories, k = 0..{result.iterations}")
     colors = ["tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
+    types = list(result.metadata.get("models") or [])
+    kinds = list(dict.fromkeys(types)) if len(types) == result.n_robots else []
+    mixed = len(kinds) > 1
+    styles, markers = [":", "--", "-.", (0, (1, 3))], ["o", "^", "D", "v", "P", "*"]
     for i in range(result.n_robots):
         path = result.positions[:, i]
         c = colors[i % len(colors)]
-        ax.plot(path[:, 0], path[:, 1], ":", color=c, lw=1.8, label=f"robot {i + 1}")
+        t = kinds.index(types[i]) if mixed else 0
+        label = f"robot {i + 1}" + (f" ({types[i]})" if mixed else "")
+        ax.plot(path[:, 0], path[:, 1], linestyle=styles[t % len(styles)], color=c, lw=1.8, label=label)
         ax.plot(path[0, 0], path[0, 1], "s", color=c, ms=5, mfc="none")
-    if result.n_robots <= 8:
+    if mixed:
+        for t, kind in enumerate(kinds):
+            idx = [i for i in range(result.n_robots) if types[i] == kind]
+            end = result.positions[-1, idx]
+            ax.plot(end[:, 0], end[:, 1], markers[t % len(markers)], ls="none", color="k", mfc="none",
+                    ms=9, mew=1.3, label=f"{kind} ({len(idx)})")
+    if result.n_robots <= 8 or mixed:
         ax.legend(loc="upper right", fontsize=7)
     return ax
 
