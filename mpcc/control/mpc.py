@@ -251,6 +251,13 @@ class TrackingMPC:
                     "ipopt.warm_start_mult_bound_push": 1e-6,
                     "ipopt.mu_init": 1e-3,
                     "ipopt.tol": 1e-9}
+            if self.model.steady_function is None:
+                # the implicit (4h) x_bar = f(x_bar, u_bar) is rank-deficient for a robot at
+                # rest (a differential drive's px and py rows both point along its heading):
+                # with IPOPT's on-demand regularisation its cold starts ended in
+                # Error_In_Step_Computation / Search_Direction_Becomes_Too_Small (6 of 2400
+                # solves of the issue-10 pentagon fleet); regularising every step fixed them
+                opts["ipopt.perturb_always_cd"] = "yes"
         else:
             # fatrop detects the OCP structure from the stage-ordered problem.  It has
             # no warm_start_init_point option (casadi 3.8.2 rejects it at the first
