@@ -94,15 +94,20 @@ def check_proposition1(T, positions=None, region=None, density=None, iterations=
     T : callable or FleetResult
         ``T(p) -> (M, 2)`` for positions ``p`` of shape (M, 2), or a finished run.
     positions : (M, 2) array_like
-        The start p(0) in ``region``.
+        The start p(0) in ``region`` (not with a FleetResult).
     region : ConvexPolygon
+        The region (not with a FleetResult).
     density : None or callable, optional
         Φ for the centroids (None is Φ = 1).
     iterations : int
         The largest number of applications of T, >= 1. The iteration stops
         early at a centroidal iterate (checked, then stop) or when T leaves Q.
+        Not used with a FleetResult.
     tol : float
         Relative tolerance (see the module docstring), >= 0.
+    gate_slack : float, optional
+        With a FleetResult only: the slack ``s`` of both conditions (default: the
+        run's gate tolerance, at least 1e-12 D).
 
     Returns
     -------
