@@ -104,3 +104,26 @@ def test_a_backend_that_cannot_take_the_problem_falls_back_with_one_warning(monk
     assert "Structure detection" not in out + err
     c = REGIONS["pentagon"].centroid
     assert mpc.solve([c[0], c[1], 0.0, 0.0], c + [0.2, 0.1]).success
+
+
+def test_ipopt_cold_starts_of_an_implicit_steady_state_model():
+    """(4h) is rank-deficient at rest; IPOPT regularises every step for such models.
+
+    Without it these cold starts (the issue-10 fleet's first iteration) ended in
+    Error_In_Step_Computation / Search_Direction_Becomes_Too_Small.
+    """
+    import math
+
+    import mpcc
+
+    region = ConvexPolygon.regular(5, 5 / (2 * math.sin(math.pi / 5)), rotation=math.pi / 2)
+    density = mpcc.GaussianMixture([[-1.5, 1.0], [1.5, -1.0]], [0.5 * np.eye(2)] * 2, [0.5, 0.5])
+    corner = region.vertices[np.argmin(region.vertices.sum(axis=1))]
+    inward = (region.centroid - corner) / np.linalg.norm(region.centroid - corner)
+    across = np.array([-inward[1], inward[0]])
+    p0 = np.array([corner + inward * 0.35 * (1.4 + j // 3) + across * 0.35 * (j % 3 - 1) for j in range(8)])
+    c = mpcc.centroids(p0, region, density)
+    mpc = TrackingMPC(diff_drive().with_region(region), backend="ipopt")
+    for i in (0, 4):
+        sol = mpc.solve(np.r_[p0[i], 0.0, 0.0], c[i])
+        assert sol.success, sol.status

@@ -57,11 +57,12 @@ class MPCOptions:
     problem from its scale, 1e-3 times the diagonal of the bounding box of the positions the
     model's state constraints allow (the region; 1e-3 if unbounded), see
     :func:`mpcc.control.mpc.default_norm_epsilon`.  The target cost's curvature at its kink is
-    w_t / eps: with eps = 1e-5 IPOPT stalled on holonomic robots (whose optimum sits on the
-    kink) and on the issue-10 differential drive (94 failures in 2400 solves); with the
-    scale-relative default no shipped model nor that robot failed, and the offset of r_bar
-    from the reference it allows (of order eps times the tracking cost's sensitivity over
-    w_t) vanishes as the robot arrives."""
+    w_t / eps, so a tiny eps stalls the solvers where the optimum sits on the kink (holonomic
+    robots, robots arriving): on the issue-10 differential drive (pentagon with 5 m sides,
+    8 robots, 300 iterations, IPOPT) eps = 1e-5 gave 94 failed solves of 2400, 1e-3 gave 20,
+    the default (8.3e-3 there) 0; fatrop had none with any of them.  The price is an offset of
+    r_bar from the reference of order eps times the tracking cost's sensitivity over w_t,
+    which vanishes as the robot arrives (a single robot parks within ~0.25 eps)."""
     terminal: str = "steady-state"
     """``"steady-state"``: x_N = x_bar on the steady-state manifold, law u = u_bar;
     ``"ellipsoid"``: the Lemma-4 set (x_N - x_bar)'P(x_N - x_bar) <= alpha with cost
