@@ -12,7 +12,14 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from mpcc import Bicycle, ConvexPolygon, DragDoubleIntegrator, Model, TrackingMPC, Unicycle
+from mpcc import (
+    Bicycle,
+    ConvexPolygon,
+    DragDoubleIntegrator,
+    Model,
+    TrackingMPC,
+    Unicycle,
+)
 from mpcc.control.mpc import closed_loop
 
 

@@ -80,7 +80,8 @@ def test_fleet_result_equality_never_raises(full, tmp_path):
     path = tmp_path / "run.npz"
     full.save(path)
     again = FleetResult.load(path)
-    assert again == full and not (again != full)
+    assert again == full
+    assert not again != full  # noqa: SIM202 (__ne__ must not raise either)
     assert full != 3 and full != "run"
     assert full != full.truncated(5)
     changed = FleetResult.load(path)

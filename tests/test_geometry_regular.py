@@ -4,12 +4,11 @@ import math
 
 import numpy as np
 import pytest
+from geometry_reference import random_convex_polygon
 from hypothesis import given
 from hypothesis import strategies as st
 
 from mpcc import ConvexPolygon
-
-from geometry_reference import random_convex_polygon
 
 finite = st.floats(-50, 50, allow_nan=False)
 
@@ -70,7 +69,6 @@ def test_samples_are_uniform(seed):
     var = P.sample(200000, np.random.default_rng(seed)).var(axis=0)
     assert np.all(np.abs(pts.mean(axis=0) - P.centroid) <= 5 * np.sqrt(var / M))
     # a half-plane through an arbitrary point, not aligned with the fan, gets area share
-    A, b = P.halfspaces()
     for angle in (0.3, 1.9, 4.0):
         normal = np.array([math.cos(angle), math.sin(angle)])
         cut = ConvexPolygon(_clip(P.vertices, normal, float(normal @ P.centroid) + 0.1))

@@ -61,7 +61,7 @@ def test_from_continuous_rejects_bad_arguments():
 
 
 def test_bounds_by_name_and_by_array_give_the_same_rows():
-    names = dict(state_names=["px", "py", "vx", "vy"], input_names=["ax", "ay"])
+    names = {"state_names": ["px", "py", "vx", "vy"], "input_names": ["ax", "ay"]}
     by_name = Model.from_continuous(linear, 4, 2, 0.1, **names, state_bounds={"vx": (-0.5, 0.5), "vy": (None, 2)},
                                     input_bounds={"ax": (-1, 1), 1: (-2, 2)})
     inf = np.inf
@@ -92,7 +92,7 @@ def test_bounds_errors_name_the_key():
 
 
 def test_C_must_select_two_positions():
-    f = lambda x, u: x[:4] + ca.vertcat(u, u)  # noqa: E731
+    f = lambda x, u: x[:4] + ca.vertcat(u, u)
     with pytest.raises(ValueError, match=r"C must select the robot's 2 planar position.*got shape \(4, 4\)"):
         Model(f, 4, 2, np.eye(4))
     with pytest.raises(ValueError, match="rank 1"):
@@ -100,7 +100,7 @@ def test_C_must_select_two_positions():
 
 
 def test_empty_polytopes_are_rejected_at_construction():
-    f = lambda x, u: x + u  # noqa: E731
+    f = lambda x, u: x + u
     with pytest.raises(ValueError, match="input constraint set U .* is empty"):
         Model(f, 2, 2, np.eye(2), A_u=[[1, 0], [-1, 0]], b_u=[-1, -1])      # u0 <= -1 and u0 >= 1
     with pytest.raises(ValueError, match="state constraint set X .* is empty"):
@@ -110,7 +110,7 @@ def test_empty_polytopes_are_rejected_at_construction():
 
 
 def test_steady_state_without_n_steady_says_so():
-    f = lambda x, u: ca.vertcat(x[0] + u[0] * ca.cos(x[2]), x[1] + u[0] * ca.sin(x[2]), x[2] + u[1])  # noqa: E731
+    f = lambda x, u: ca.vertcat(x[0] + u[0] * ca.cos(x[2]), x[1] + u[0] * ca.sin(x[2]), x[2] + u[1])
     with pytest.raises(ValueError, match=r"n_steady = 0.*pass n_steady="):
         Model(f, 3, 2, np.eye(2, 3), steady_state=lambda r, s: (ca.vertcat(r, s[0]), ca.vertcat(0, 0)))
     ok = Model(f, 3, 2, np.eye(2, 3), steady_state=lambda r, s: (ca.vertcat(r, s[0]), ca.vertcat(0, 0)), n_steady=1)

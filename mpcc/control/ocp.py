@@ -200,7 +200,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     # box region hid this because its rows become simple bounds.  The first row
     # block, x_0 = x0, is detected as the gap of an empty stage -1.  Path rows are
     # therefore collected per stage (``pending``) and emitted after the next gap.
-    pending = []
+    pending, start = [], 0
     for k in range(N + 1):
         xk, ix = B.var(f"x{k}", nx)
         wk, iw = B.var(f"w{k}", nw)
@@ -215,7 +215,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
             for row in pending:                                 # path rows of stage k-1
                 row()
             g_stage.append((start, B.rows()))
-        start = B.rows() if k > 0 else 0
+        start = B.rows() if k > 0 else 0   # stage 0 also holds x_0 = x0
         pending = []
         if k == 0:
             if model.A_x.shape[0]:
