@@ -104,6 +104,8 @@ def main():
                 "iterations": K, "solves": int(res.success.size), "failures": int((~res.success).sum()),
                 "ipopt_rescues": rescued, "final_H": round(float(res.costs[-1]), 6),
                 "lloyd_final_H": round(float(lloyd.costs[-1]), 6), "wall_s": round(wall, 1),
+                "solve_median_ms": round(1e3 * float(np.median(res.solve_times)), 2),
+                "solve_max_ms": round(1e3 * float(res.solve_times.max()), 1),
                 "updates": int(res.updated.sum()),
                 "k_1pct_own": first_within(res.costs, res.costs[-1]),
                 "k_1pct_vs_lloyd_final": first_within(res.costs, lloyd.costs[-1]),
