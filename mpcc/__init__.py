@@ -67,6 +67,12 @@ _EXPORTS = {
     "bicycle_demands": "experiments.paper",
     "applied_demands": "experiments.paper",
     "BicycleDemands": "experiments.paper",
+    # studies: run specs (TOML) and sweeps on Dask
+    "RunSpec": "experiments.spec",
+    "SpecError": "experiments.spec",
+    "sweep": "experiments.sweep",
+    "SweepResult": "experiments.sweep",
+    "local_cluster": "experiments.sweep",
     # plots and panels
     "plot_partition": "viz.coverage",
     "plot_cost": "viz.coverage",

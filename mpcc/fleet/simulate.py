@@ -174,7 +174,8 @@ def _threads(parallel, M):
 def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None, backend=None, *,
                   mpc_options=None, robot_options=None, gate_tol=None, callback=None,
                   record_predictions=True, optimal_cost=None, parallel=None, progress=True,
-                  checkpoint=None, checkpoint_every=10, seed=None, tol=None, settle_radius=0.0,
+                  checkpoint=None, checkpoint_every=10, seed=None, controller_factory=None,
+                  tol=None, settle_radius=0.0,
                   **options):
     """Run Algorithm 1 (model predictive coverage control) for a fleet.
 
@@ -236,6 +237,12 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     seed : int, optional
         Recorded in the metadata only (Algorithm 1 draws nothing at random; the
         argument lets callers that sampled x0 keep their seed with the result).
+    controller_factory : callable, optional
+        Called as ``controller_factory(model, options)`` instead of
+        ``TrackingMPC(model, options)`` to get each controller;
+        :func:`mpcc.sweep`'s workers pass a cache so that a controller is built
+        once per process.  It must return a controller equivalent to
+        ``TrackingMPC(model, options)`` and never one another thread uses.
     tol : float, optional
         Stop once the fleet is centroidal to ``tol``: after the first iteration
         with ``max_i ||p_i - c_i(p)|| <= tol * D`` (D the region's diameter;
@@ -275,7 +282,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     settle = check_tol(settle_radius, "settle_radius")
     M, K = len(setup.x0), setup.iterations
     groups = [g.tolist() for g in np.array_split(np.arange(M), _threads(parallel, M))]
-    controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups)
+    controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups,
+                                    factory=controller_factory)
     opts0 = setup.options[0]
     md = {
         "algorithm": "Algorithm 1 (Carron & Zeilinger 2020)",

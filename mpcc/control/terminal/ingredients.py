@@ -175,7 +175,7 @@ def terminal_ingredients(f, x_eq, u_eq, Q, R, u_bounds=None, x_bounds=None, c=No
     Raises
     ------
     NotStabilizableError
-        If (A, B) has an uncontrollable eigenvalue with |lambda| >= 1 (PBH test).
+        If (A, B) has an uncontrollable eigenvalue with ``|lambda| >= 1`` (PBH test).
     ValueError
         For bad shapes or weights, a non-equilibrium, an equilibrium on or outside the bounds,
         or c outside its range.

@@ -162,17 +162,37 @@ class TerminalIngredients:
         return self.B.shape[1]
 
     def terminal_law(self, x):
-        """Terminal input ``u_eq + K (x - x_eq)`` for states x (..., nx) -> (..., nu)."""
+        """Terminal input ``u_eq + K (x - x_eq)`` for states x (..., nx) -> (..., nu).
+
+        Parameters
+        ----------
+        x : (..., nx) array_like
+            States.
+        """
         x = np.asarray(x, dtype=float)
         return self.u_eq + (x - self.x_eq) @ self.K.T
 
     def level(self, x):
-        """``(x - x_eq)' P (x - x_eq)`` for states x (..., nx) -> (...)."""
+        """``(x - x_eq)' P (x - x_eq)`` for states x (..., nx) -> (...).
+
+        Parameters
+        ----------
+        x : (..., nx) array_like
+            States.
+        """
         d = np.asarray(x, dtype=float) - self.x_eq
         return np.einsum("...i,ij,...j->...", d, self.P, d)
 
     def contains(self, x, tol=1e-12):
-        """True where ``level(x) <= alpha (1 + tol)``."""
+        """True where ``level(x) <= alpha (1 + tol)``.
+
+        Parameters
+        ----------
+        x : (..., nx) array_like
+            States.
+        tol : float
+            Relative slack on alpha.
+        """
         return self.level(x) <= self.alpha * (1.0 + tol)
 
     def summary(self) -> str:
