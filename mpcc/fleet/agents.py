@@ -40,12 +40,15 @@ class Agent:
         self.x = np.array(x0, dtype=float)
         self.previous = None  # last MPCSolution: warm start, and fallback on failure
 
-    def act(self, reference):
+    def act(self, reference, cell=None):
         """Measure, solve (4), apply u_0.
 
         Parameters
         ----------
         reference : (2,) ndarray
+        cell : tuple, optional
+            ``(padded rows or None, BufferedCell, tol)``: the robot's buffered cell;
+            the applied input then keeps it inside (:func:`mpcc.fleet.safety.safe_step`).
 
         Returns
         -------
@@ -54,7 +57,13 @@ class Agent:
             ``model.step(x, solution.u0)``, the applied successor.
         """
         x = self.x  # line 4: measure the state
-        sol = self.controller.solve(x, reference, warm_start=self.previous)  # line 5
+        if cell is None:
+            sol = self.controller.solve(x, reference, warm_start=self.previous)  # line 5
+        else:
+            from .safety import safe_step
+
+            sol = self.controller.solve(x, reference, warm_start=self.previous, cell=cell[0])
+            sol, _, _ = safe_step(self.controller, self.model, x, sol, *cell)
         u0 = np.asarray(sol.u0, dtype=float).reshape(-1)
         if not np.all(np.isfinite(u0)):
             raise RuntimeError(f"robot {self.index}: the MPC returned a non-finite input {u0} "
@@ -65,7 +74,7 @@ class Agent:
         return sol, x_next
 
 
-def build_controllers(models, robot_models, options, groups, factory=None):
+def build_controllers(models, robot_models, options, groups, factory=None, cell_rows=0):
     """One TrackingMPC per (model object, per-robot options, worker group).
 
     Parameters
@@ -80,8 +89,10 @@ def build_controllers(models, robot_models, options, groups, factory=None):
         Robots per worker thread: one CasADi solver must not be called from two
         threads at once, so each group gets its own controllers.
     factory : callable, optional
-        Called as ``factory(model, options)`` instead of ``TrackingMPC`` (a
-        cache of controllers built once per process, see :func:`mpcc.sweep`).
+        Called as ``factory(model, options, cell_rows=...)`` instead of ``TrackingMPC``
+        (a cache of controllers built once per process, see :func:`mpcc.sweep`).
+    cell_rows : int
+        Half-planes of the position cell (0: no cell), see :class:`mpcc.TrackingMPC`.
 
     Returns
     -------
@@ -94,7 +105,7 @@ def build_controllers(models, robot_models, options, groups, factory=None):
     for i, m in enumerate(models):
         key = (id(m), json.dumps(jsonable(options[i].to_dict()), sort_keys=True), group_of[i])
         if key not in built:
-            built[key] = (factory or TrackingMPC)(robot_models[i], options[i])
+            built[key] = (factory or TrackingMPC)(robot_models[i], options[i], cell_rows=cell_rows)
         out.append(built[key])
     return out
 
@@ -118,22 +129,25 @@ class LocalFleet:
 
             self._pool = ThreadPoolExecutor(max_workers=len(groups))
 
-    def act(self, references):
+    def act(self, references, cells=None):
         """Step every agent towards its reference.
 
         Parameters
         ----------
         references : (M, 2) ndarray
+        cells : list of M tuples, optional
+            Each robot's buffered cell (see :meth:`Agent.act`).
 
         Returns
         -------
         list of M (MPCSolution, x_next)
         """
+        cells = [None] * len(self.agents) if cells is None else cells
         if self._pool is None:
-            return [ag.act(references[i]) for i, ag in enumerate(self.agents)]
+            return [ag.act(references[i], cells[i]) for i, ag in enumerate(self.agents)]
 
         def run(group):
-            return [self.agents[i].act(references[i]) for i in group]
+            return [self.agents[i].act(references[i], cells[i]) for i in group]
 
         return [o for part in self._pool.map(run, self.groups) for o in part]
 

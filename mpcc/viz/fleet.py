@@ -27,7 +27,7 @@ def _check_iterate(result, k):
 def _cells(ax, positions, region, density):
     from .coverage import plot_partition
 
-    plot_partition(positions, region, density=density, ax=ax)
+    plot_partition(positions, region, density=density, ax=ax, legend=False)
 
 
 def plot_snapshot(result, k, ax=None, density=None, references=False, predictions=False,
@@ -74,6 +74,9 @@ def plot_snapshot(result, k, ax=None, density=None, references=False, prediction
     ax.set_ylim(ymin - pad, ymax + pad)
     ax.set_aspect("equal")
     ax.set_title(f"k = {k},  H = {result.costs[k]:.5f}" if title is None else title)
+    from .coverage import legend_below
+
+    legend_below(ax)
     return ax
 
 
@@ -108,7 +111,13 @@ def plot_snapshots(result, iterations=(1, 10, 20, 100), axes=None, density=None)
         raise ValueError(f"need {len(ks)} axes, got {flat.size}")
     for ax, k in zip(flat, ks):
         plot_snapshot(result, k, ax=ax, density=density)
-    flat[0].legend(loc="upper right", fontsize=7)
+    for ax in flat:
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+    handles, names = flat[0].get_legend_handles_labels()
+    if handles:  # one legend for the whole grid, under it (never over a region)
+        flat[0].figure.legend(handles, names, loc="lower center", ncol=len(names), fontsize=8,
+                              frameon=False)
     return np.asarray(axes)
 
 
@@ -206,26 +215,30 @@ def plot_trajectories(result, ax=None, density=None):
     """
     ax = plot_snapshot(result, result.iterations, ax=ax, density=density,
                        title=f"trajectories, k = 0..{result.iterations}")
-    colors = ["tab:orange", "tab:purple", "tab:brown", "tab:pink", "tab:olive", "tab:cyan"]
+    from .animation import robot_colors
+    from .coverage import legend_below
+
+    M = result.n_robots
+    named = M <= 8  # a legend entry per robot only while it stays readable
+    # a heterogeneous fleet: one line style and one final-position marker per robot type
     types = list(result.metadata.get("models") or [])
-    kinds = list(dict.fromkeys(types)) if len(types) == result.n_robots else []
+    kinds = list(dict.fromkeys(types)) if len(types) == M else []
     mixed = len(kinds) > 1
     styles, markers = [":", "--", "-.", (0, (1, 3))], ["o", "^", "D", "v", "P", "*"]
-    for i in range(result.n_robots):
+    for i, c in enumerate(robot_colors(M)):
         path = result.positions[:, i]
-        c = colors[i % len(colors)]
         t = kinds.index(types[i]) if mixed else 0
-        label = f"robot {i + 1}" + (f" ({types[i]})" if mixed else "")
+        # robots are numbered from 0, as in every message and array of mpcc
+        label = (f"robot {i}" + (f" ({types[i]})" if mixed else "")) if named else None
         ax.plot(path[:, 0], path[:, 1], linestyle=styles[t % len(styles)], color=c, lw=1.8, label=label)
         ax.plot(path[0, 0], path[0, 1], "s", color=c, ms=5, mfc="none")
     if mixed:
         for t, kind in enumerate(kinds):
-            idx = [i for i in range(result.n_robots) if types[i] == kind]
+            idx = [i for i in range(M) if types[i] == kind]
             end = result.positions[-1, idx]
             ax.plot(end[:, 0], end[:, 1], markers[t % len(markers)], ls="none", color="k", mfc="none",
                     ms=9, mew=1.3, label=f"{kind} ({len(idx)})")
-    if result.n_robots <= 8 or mixed:
-        ax.legend(loc="upper right", fontsize=7)
+    legend_below(ax, ncol=4)
     return ax
 
 
@@ -283,7 +296,7 @@ def paper_figures(result, density=None):
 
     fig1, axes = plt.subplots(2, 2, figsize=(8, 8))
     plot_snapshots(result, (1, 10, 20, 100), axes=axes, density=density)
-    fig1.tight_layout()
+    fig1.tight_layout(rect=(0, 0.04, 1, 1))  # room for the grid's legend underneath
     fig2, (ax2, ax2b) = plt.subplots(1, 2, figsize=(11, 3.8))
     plot_cost_history(result, ax=ax2)
     plot_cost_gap(result, ax=ax2b)
