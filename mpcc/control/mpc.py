@@ -16,7 +16,10 @@ previous plan (followed by the terminal law) with ``success=False`` and
 
 from __future__ import annotations
 
+import contextlib
+import io
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -29,11 +32,44 @@ from .ocp import build_stage_ocp
 from .options import BACKENDS, TARGET_COSTS, TERMINALS, MPCOptions
 
 __all__ = ["BACKENDS", "ClosedLoop", "MPCSolution", "TARGET_COSTS", "TERMINALS", "TrackingMPC",
-           "closed_loop"]
+           "closed_loop", "default_norm_epsilon"]
 
 _FEAS_TOL = 1e-6
 # fatrop's rank threshold of the stage-equality LU; see docs/backend_notes.md
 _FATROP_LU_TOL = 1e-4
+
+
+NORM_EPSILON_SCALE = 1e-3
+"""Default smoothing of the norm target cost, relative to the size of the position set."""
+
+
+def default_norm_epsilon(model):
+    """Default ``norm_epsilon``: ``1e-3`` times the diagonal of the positions' bounding box.
+
+    The box is that of ``{C x : A_x x <= b_x}`` (the region, once
+    ``model.with_region`` added it); for a model whose positions are unbounded
+    it is 1e-3 (position units).  See ``norm_epsilon`` of :class:`TrackingMPC`.
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    float
+    """
+    lo, hi = model.position_bounds()
+    diag = float(np.linalg.norm(hi - lo))
+    return NORM_EPSILON_SCALE * diag if np.isfinite(diag) and diag > 0 else NORM_EPSILON_SCALE
+
+
+def _casadi_reason(exc):
+    """The informative line of a CasADi error (its assertion text, not the call chain)."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    for ln in lines:
+        if not ln.startswith(".../") and "Error calling" not in ln:
+            return ln[:300]
+    return lines[-1][:300] if lines else type(exc).__name__
 
 
 @dataclass
@@ -150,7 +186,7 @@ class TrackingMPC:
         R = 0.1 * np.eye(nu) if options.R is None else options.R
         Q = check_weight(Q, nx, "Q", definite=False)
         R = check_weight(R, nu, "R", definite=True)
-        eps = model.mpc_norm_epsilon if options.norm_epsilon is None else options.norm_epsilon
+        eps = default_norm_epsilon(model) if options.norm_epsilon is None else options.norm_epsilon
         ingredients = options.ingredients
         if options.terminal == "ellipsoid":
             P = np.asarray(ingredients.P, dtype=float)
@@ -172,7 +208,8 @@ class TrackingMPC:
         # solve, is built on the first failure: most fatrop runs never need it, and
         # building it is a third of the start-up of a short run.
         self._solvers, self._buffers = {}, {}
-        self._buffer(self.backend)
+        self.backend_fallback = None   # why the requested backend was replaced, if it was
+        self._buffer(self.backend)     # a backend that cannot take the problem switches to IPOPT
         self._steady_eval = Buffered(self.ocp.xbar)
         self._step_eval = Buffered(model.function)
 
@@ -200,8 +237,11 @@ class TrackingMPC:
         fatrop solve.
         """
         if name not in self._buffers:
-            self._solvers[name] = self._make_solver(name)
-            self._buffers[name] = self._make_buffer(self._solvers[name])
+            solver = self._make_solver(name)
+            if name != "ipopt" and self.backend_fallback is not None:
+                name = "ipopt"   # the backend could not take the problem; IPOPT replaced it
+            self._solvers[name] = solver
+            self._buffers[name] = self._make_buffer(solver)
         return self._buffers[name]
 
     def _solver_options(self, backend):
@@ -216,6 +256,13 @@ class TrackingMPC:
                     "ipopt.warm_start_mult_bound_push": 1e-6,
                     "ipopt.mu_init": 1e-3,
                     "ipopt.tol": 1e-9}
+            if self.model.steady_function is None:
+                # the implicit (4h) x_bar = f(x_bar, u_bar) is rank-deficient for a robot at
+                # rest (a differential drive's px and py rows both point along its heading):
+                # with IPOPT's on-demand regularisation its cold starts ended in
+                # Error_In_Step_Computation / Search_Direction_Becomes_Too_Small (6 of 2400
+                # solves of the issue-10 pentagon fleet); regularising every step fixed them
+                opts["ipopt.perturb_always_cd"] = "yes"
         else:
             # fatrop detects the OCP structure from the stage-ordered problem.  It has
             # no warm_start_init_point option (casadi 3.8.2 rejects it at the first
@@ -251,10 +298,21 @@ class TrackingMPC:
         return Buffered(solver, fixed)
 
     def _make_solver(self, backend):
+        # CasADi reports fatrop's structure detection row by row on sys.stderr; the
+        # outcome is summarised in one warning instead (a flood helps nobody)
+        log = io.StringIO()
         try:
-            return ca.nlpsol(f"mpc_{backend}", backend, self.ocp.nlp, self._solver_options(backend))
+            with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
+                return ca.nlpsol(f"mpc_{backend}", backend, self.ocp.nlp, self._solver_options(backend))
         except RuntimeError as exc:
-            raise ValueError(f"could not build the {backend} solver: {exc}") from exc
+            if backend == "ipopt":
+                raise ValueError(f"could not build the {backend} solver: {exc}") from exc
+            reason = _casadi_reason(exc)
+        self.backend_fallback = (f"backend {backend!r} cannot take this problem ({reason}); "
+                                 f"solving with IPOPT instead")
+        warnings.warn(self.backend_fallback, RuntimeWarning, stacklevel=5)
+        self.options = self.options.replace(backend="ipopt")
+        return self._make_solver("ipopt")
 
     # ------------------------------------------------------------------ solve
     def _terminal_law(self, x, x_bar, u_bar):

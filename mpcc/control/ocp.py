@@ -217,7 +217,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     # box region hid this because its rows become simple bounds.  The first row
     # block, x_0 = x0, is detected as the gap of an empty stage -1.  Path rows are
     # therefore collected per stage (``pending``) and emitted after the next gap.
-    pending = []
+    pending, start = [], 0
     for k in range(N + 1):
         xk, ix = B.var(f"x{k}", nx)
         wk, iw = B.var(f"w{k}", nw)

@@ -52,12 +52,30 @@ class FleetSetup:
     """Tolerance of the reference gate."""
 
 
+def _check_option_names(names):
+    """Unknown keywords of simulate_mpcc: name the closest option or keyword, list them all."""
+    import difflib
+    import inspect
+
+    from ..control.options import MPCOptions
+
+    own = [n for n, p in inspect.signature(simulate_mpcc).parameters.items()
+           if p.kind is not inspect.Parameter.VAR_KEYWORD and n not in ("model", "x0", "region")]
+    valid = set(MPCOptions.names())
+    for name in names:
+        if name not in valid:
+            close = difflib.get_close_matches(name, sorted(valid | set(own)), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise TypeError(f"simulate_mpcc() got an unknown option {name!r}{hint}; MPC options: "
+                            f"{', '.join(MPCOptions.names())}; simulate_mpcc keywords: {', '.join(own)}")
+
+
 def _robot_options(mpc_options, legacy, robot_options, horizon, backend, M):
     """One MPCOptions per robot from the fleet's options and the per-robot overrides."""
     from ..control.options import MPCOptions
 
     mpc_options = MPCOptions.coerce(mpc_options, "mpc_options")
-    MPCOptions.check_names(legacy)
+    _check_option_names(legacy)
     common = {**legacy}
     if horizon is not None:
         common["horizon"] = check_int(horizon, "horizon", 1)
@@ -157,7 +175,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
                   mpc_options=None, robot_options=None, gate_tol=None, callback=None,
                   record_predictions=True, optimal_cost=None, parallel=None, progress=True,
                   checkpoint=None, checkpoint_every=10, seed=None, controller_factory=None,
-                  safety_radius=0.0, dt=None, reference_update=None, max_cell_rows=None, **options):
+                  safety_radius=0.0, dt=None, reference_update=None, max_cell_rows=None,
+                  tol=None, settle_radius=0.0, **options):
     """Run Algorithm 1 (model predictive coverage control) for a fleet.
 
     Parameters
@@ -193,7 +212,11 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         max(1, region diameter).
     callback : callable(k, result_so_far), optional
         Called after every iteration with a truncated FleetResult view (e.g. for
-        live plots); must not mutate it.
+        live plots); must not mutate it.  Returning ``True`` stops the run
+        (``stop_reason "callback"``).  An exception raised in it (or anywhere in
+        the loop) propagates with the FleetResult of the iterations done attached
+        as ``exc.result`` (``stop_reason "error: ..."``); ``KeyboardInterrupt``
+        returns that result (``stop_reason "interrupted"``) with a warning.
     record_predictions : bool
         Store each robot's predicted horizon per iteration.
     optimal_cost : float, optional
@@ -248,6 +271,19 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     max_cell_rows : int, optional
         Half-planes per buffered cell the MPC is built for (default
         min(M - 1, 10)); a robot whose cell needs more holds (recorded).
+    tol : float, optional
+        Stop once the fleet is centroidal to ``tol``: after the first iteration
+        with ``max_i ||p_i - c_i(p)|| <= tol * D`` (D the region's diameter;
+        relative, as in :func:`mpcc.lloyd` and :func:`mpcc.check_proposition1`),
+        ``stop_reason "tol"``.  None runs all iterations.
+    settle_radius : float
+        Documented relaxation of the gate (Algorithm 1, line 8), in position
+        units: a robot within ``settle_radius`` of its reference never blocks an
+        update (a strict decrease still needs a genuine decrease), so robots
+        that oscillate by a few cm around their references while parking do not
+        stall the fleet.  Condition (1) of Proposition 1 then holds up to
+        ``settle_radius`` (:func:`mpcc.check_proposition1` reads it from the
+        result's metadata).  0 (default) is the paper's gate.
     **options
         Fields of :class:`mpcc.MPCOptions` (``Q``, ``R``, ``target_weight``,
         ``norm_epsilon``, ``solver_options``, ...), the older spelling of
@@ -270,6 +306,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     checkpoint_every = check_int(checkpoint_every, "checkpoint_every", 1)
     if callback is not None and not callable(callback):
         raise ArgumentTypeError("callback must be callable(k, result)")
+    stop_tol = None if tol is None else check_tol(tol, "tol")
+    settle = check_tol(settle_radius, "settle_radius")
     M, K = len(setup.x0), setup.iterations
     safety_radius, cell_rows = _safety_options(safety_radius, max_cell_rows, setup)
     dt, reference_update = _time_options(density, setup.models, dt, reference_update)
@@ -290,6 +328,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         "dt": dt,
         "reference_update": reference_update if isinstance(reference_update, str) else repr(reference_update),
         "gate_tol": setup.gate_tol,
+        "settle_radius": settle,
+        "tol": stop_tol,
         "seed": seed,
         "optimal_cost": optimal_cost,
         "versions": package_versions(),
@@ -324,6 +364,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
 
     fleet = LocalFleet(agents, groups)
     bar = _progress_bar(progress, K, start)
+    stop_reason = "completed"
+    diameter = float(setup.region.diameter)
     try:
         r = rec.arrays["references"][start].copy()
         e = rec.arrays["errors"][start].copy()
@@ -337,8 +379,11 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
                 r = _scheduled(reference_update, k + 1, dt, p, c)
                 e = np.linalg.norm(p - r, axis=1)
             else:
+                dist = np.linalg.norm(p - r, axis=1)
+                if settle > 0:  # the documented relaxation: a settled robot never blocks
+                    dist = np.where(dist <= settle, np.minimum(dist, e), dist)
                 updated = reference_update == "centroids" or \
-                    reference_gate(np.linalg.norm(p - r, axis=1), e, tol=setup.gate_tol)   # line 8
+                    reference_gate(dist, e, tol=setup.gate_tol)     # line 8
                 if updated:                                         # line 9
                     r = c.copy()
                     e = np.linalg.norm(p - r, axis=1)
@@ -347,13 +392,30 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
                 bar.update(1)
             if checkpoint is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == K):
                 save_checkpoint(checkpoint, rec.result(), agents)
-            if callback is not None:
-                callback(k, rec.result())
+            if callback is not None and callback(k, rec.result()) is True:
+                stop_reason = "callback"
+                break
+            if stop_tol is not None and np.max(np.linalg.norm(p - c, axis=1)) <= stop_tol * diameter:
+                stop_reason = "tol"
+                break
+    except KeyboardInterrupt:
+        stop_reason = "interrupted"
+        import warnings
+
+        warnings.warn(f"simulate_mpcc interrupted after {rec.done} of {K} iterations; returning "
+                      "the partial FleetResult (stop_reason 'interrupted')", RuntimeWarning, stacklevel=2)
+    except Exception as exc:
+        # the iterations done are not lost: the exception carries them
+        try:
+            exc.result = rec.result(stop_reason=f"error: {type(exc).__name__}: {exc}"[:300])
+        except Exception:   # an exception type that refuses attributes
+            pass
+        raise
     finally:
         if bar is not None:
             bar.close()
         fleet.close()
-    return rec.result()
+    return rec.result(stop_reason=stop_reason)
 
 
 def _safety_options(radius, max_cell_rows, setup):

@@ -197,6 +197,10 @@ def plot_cost_gap(result, ax=None, optimal_cost=None):
 def plot_trajectories(result, ax=None, density=None):
     """Figure 3: trajectories (dotted), final Voronoi cells and centroids.
 
+    A heterogeneous fleet (``result.metadata["models"]`` names more than one
+    model) gets one line style and one final-position marker per robot type,
+    with the types in the legend.
+
     Parameters
     ----------
     result : FleetResult
@@ -216,11 +220,24 @@ def plot_trajectories(result, ax=None, density=None):
 
     M = result.n_robots
     named = M <= 8  # a legend entry per robot only while it stays readable
+    # a heterogeneous fleet: one line style and one final-position marker per robot type
+    types = list(result.metadata.get("models") or [])
+    kinds = list(dict.fromkeys(types)) if len(types) == M else []
+    mixed = len(kinds) > 1
+    styles, markers = [":", "--", "-.", (0, (1, 3))], ["o", "^", "D", "v", "P", "*"]
     for i, c in enumerate(robot_colors(M)):
         path = result.positions[:, i]
+        t = kinds.index(types[i]) if mixed else 0
         # robots are numbered from 0, as in every message and array of mpcc
-        ax.plot(path[:, 0], path[:, 1], ":", color=c, lw=1.8, label=f"robot {i}" if named else None)
+        label = (f"robot {i}" + (f" ({types[i]})" if mixed else "")) if named else None
+        ax.plot(path[:, 0], path[:, 1], linestyle=styles[t % len(styles)], color=c, lw=1.8, label=label)
         ax.plot(path[0, 0], path[0, 1], "s", color=c, ms=5, mfc="none")
+    if mixed:
+        for t, kind in enumerate(kinds):
+            idx = [i for i in range(M) if types[i] == kind]
+            end = result.positions[-1, idx]
+            ax.plot(end[:, 0], end[:, 1], markers[t % len(markers)], ls="none", color="k", mfc="none",
+                    ms=9, mew=1.3, label=f"{kind} ({len(idx)})")
     legend_below(ax, ncol=4)
     return ax
 
