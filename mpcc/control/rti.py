@@ -1,0 +1,303 @@
+"""Real-time iteration (RTI) for the tracking MPC: a fixed number of SQP steps per solve.
+
+:class:`RealTimeIteration` takes a built :class:`mpcc.TrackingMPC` and solves
+its problem (4)-(5) approximately: from the shifted previous plan it takes
+``sqp_steps`` sequential-quadratic-programming steps, each one structured QP
+solved by HPIPM (a Riccati-based interior-point QP solver that ships with
+CasADi), with
+
+* a Gauss-Newton Hessian: the Hessian of the cost (5) alone, without the
+  curvature of the dynamics (convex for the models of this package, whose
+  steady-state maps are affine), plus
+* Levenberg-Marquardt damping ``damping * I``, which keeps the step short where the
+  linearisation is poor.
+
+A fixed point of such steps is a KKT point of (4) (the Hessian only changes the
+path, not the fixed point), so in closed loop the plan keeps converging from
+step to step while the robot moves.
+
+Safety does not rest on the QP: the candidate input sequence is rolled out
+through the true model (``model.function``, what ``model.step`` evaluates) and
+checked, exactly, against every state and input constraint, and the terminal
+and steady-state constraints to 1e-6.  If any check fails, the robot applies
+the shifted previous plan (which passed the same check one step earlier), as
+:meth:`TrackingMPC.solve` does on a solver failure.  The plan returned is the
+rollout, so predictions are exact model trajectories.
+
+A solve without a warm start (the first one of a robot) is a full solve of the
+TrackingMPC's NLP backend.
+
+What it gives up is measured by ``benchmarks/bench_rti.py`` (optimality of
+each plan, the closed loop's end state): see that script's docstring.
+"""
+
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["RealTimeIteration"]
+
+
+class _FreshBuffered:
+    """Buffered evaluation with a new buffer per call.
+
+    CasADi 3.8.2's HPIPM conic evaluated through one persistent FunctionBuffer
+    returns the first call's solution on every later call (measured: the output
+    never changes); a buffer per call costs ~20 us and is right.
+    """
+
+    def __init__(self, fn):
+        self.fn = fn
+        self.ins = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self.outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+
+    def __call__(self, *args):
+        for a, v in zip(self.ins, args):
+            a[:] = v
+        buf, trigger = self.fn.buffer()
+        for i, a in enumerate(self.ins):
+            buf.set_arg(i, memoryview(a))
+        for i, a in enumerate(self.outs):
+            buf.set_res(i, memoryview(a))
+        trigger()
+        return [o.copy() for o in self.outs]
+
+
+class RealTimeIteration:
+    """Fixed-step SQP solver of a TrackingMPC's problem (4).
+
+    Parameters
+    ----------
+    mpc : TrackingMPC
+        The controller whose transcription (``mpc.ocp``) is solved; its NLP
+        backend serves the cold start.
+    sqp_steps : int
+        SQP steps per solve (default 1).
+    damping : float
+        Levenberg-Marquardt damping added to the Hessian (default 10).
+    terminal_tol : float
+        How far the rolled-out plan may miss the terminal constraint (default 1e-3);
+        every other constraint is met exactly (states, inputs) or to 1e-6 (the
+        tightened rows).
+    qp_solver : str
+        CasADi conic plugin (default ``"hpipm"``; ``"qrqp"`` is a slower,
+        structure-blind alternative).
+    qp_options : dict, optional
+        Options of the QP plugin (default for HPIPM: ``mode = "speed_abs"``).
+    """
+
+    def __init__(self, mpc, sqp_steps=1, damping=10.0, terminal_tol=1e-3, qp_solver="hpipm",
+                 qp_options=None):
+        if isinstance(sqp_steps, bool) or not isinstance(sqp_steps, (int, np.integer)) or sqp_steps < 1:
+            raise ValueError(f"sqp_steps must be a positive integer, got {sqp_steps!r}")
+        damping = float(damping)
+        if not (np.isfinite(damping) and damping >= 0):
+            raise ValueError(f"damping must be finite and >= 0, got {damping}")
+        if not ca.has_conic(qp_solver):
+            raise ValueError(f"QP solver {qp_solver!r} is not available in this CasADi build")
+        terminal_tol = float(terminal_tol)
+        if not (np.isfinite(terminal_tol) and terminal_tol > 0):
+            raise ValueError(f"terminal_tol must be positive, got {terminal_tol}")
+        self.terminal_tol = terminal_tol
+        self.keep_iterate = True
+        self.mpc = mpc
+        self.sqp_steps = int(sqp_steps)
+        self.damping = damping
+        self.qp_solver = qp_solver
+        o = mpc.ocp
+        z, p, f, g = o.nlp["x"], o.nlp["p"], o.nlp["f"], o.nlp["g"]
+        n, ng = z.numel(), g.numel()
+        N = o.idx_u.shape[0]
+        # stage of every decision variable; a constraint row that touches two stages
+        # is a dynamics ("gap") row of the earlier one
+        stage_of = np.zeros(n, dtype=int)
+        for k in range(N + 1):
+            stage_of[o.idx_x[k]] = k
+            stage_of[o.idx_w[k]] = k
+            if k < N:
+                stage_of[o.idx_u[k]] = k
+        rows, cols = (np.asarray(a) for a in ca.jacobian(g, z).sparsity().get_triplet())
+        lo, hi = np.full(ng, N + 1), np.full(ng, -1)
+        np.minimum.at(lo, rows, stage_of[cols])
+        np.maximum.at(hi, rows, stage_of[cols])
+        if np.any(hi - lo > 1):
+            raise ValueError("the transcription couples non-adjacent stages; RTI needs a stage-wise OCP")
+        gap = hi > lo
+        # the rows of the last stage (x_N = x_bar, or the terminal ellipsoid): a
+        # rollout meets them only to ``terminal_tol``
+        self._terminal_row = (~gap) & (lo == N)
+        # rows that fix one variable with a constant coefficient (x_0 = x0) become QP
+        # bounds: HPIPM's structure detection mishandles them as stage-0 rows
+        Jg = ca.jacobian(g, z)
+        as_bound = np.zeros(ng, dtype=bool)
+        self._brow, self._bcol, self._bcoef = [], [], []
+        for i in range(ng):
+            Ji = Jg[i, :]
+            if Ji.nnz() == 1 and not ca.depends_on(Ji, ca.vertcat(z, p)):
+                col = int(Ji.sparsity().get_col()[0])
+                a = float(ca.evalf(Ji[0, col]))
+                if abs(a) > 1e-12:
+                    as_bound[i] = True
+                    self._brow.append(i)
+                    self._bcol.append(col)
+                    self._bcoef.append(a)
+        self._brow, self._bcol = np.array(self._brow, dtype=int), np.array(self._bcol, dtype=int)
+        self._bcoef = np.array(self._bcoef)
+        self._blo = np.where(self._bcoef > 0, o.lbg[self._brow], o.ubg[self._brow])
+        self._bhi = np.where(self._bcoef > 0, o.ubg[self._brow], o.lbg[self._brow])
+        # HPIPM's layout: per stage its dynamics rows (written A x + B u - x+ = 0),
+        # then its other rows
+        order = []
+        for k in range(N + 1):
+            order += [i for i in range(ng) if gap[i] and lo[i] == k]
+            order += [i for i in range(ng) if not gap[i] and not as_bound[i] and lo[i] == k]
+        order = np.array(order, dtype=int)
+        sign = np.where(gap[order], -1.0, 1.0)
+        self._lba = np.where(sign > 0, o.lbg[order], -o.ubg[order])
+        self._uba = np.where(sign > 0, o.ubg[order], -o.lbg[order])
+        gq = ca.vertcat(*[sign[j] * g[int(i)] for j, i in enumerate(order)]) if ng else ca.SX(0, 1)
+        mu = ca.SX.sym("mu")
+        H = ca.hessian(self._gauss_newton_cost(f, z, p), z)[0] + mu * ca.SX.eye(n)
+        J = ca.jacobian(gq, z)
+        gb = g[self._brow.tolist()] if self._brow.size else ca.SX(0, 1)
+        lin = ca.Function("rti_lin", [z, p, mu], [H, ca.gradient(f, z), J, gq, gb])
+        opts = {"print_time": False, "error_on_fail": False}
+        if qp_solver == "hpipm":
+            opts["hpipm"] = {"mode": "speed_abs", **(qp_options or {})}
+            opts["print_problem"] = False
+        elif qp_options:
+            opts.update(qp_options)
+        big = 1e8  # HPIPM replaces infinities by its own 1e8 as well
+        qp = ca.conic("rti_qp", qp_solver, {"h": H.sparsity(), "a": J.sparsity()}, opts)
+        # The SQP steps are composed here, not inside one MX Function: calling the
+        # HPIPM conic from an MX graph segfaults in CasADi 3.8.2 (its direct and
+        # buffered evaluations work).
+        from mpcc.mpc import _Buffered  # noqa: PLC0415 -- the buffer helper of the MPC module
+
+        self._lbx = np.maximum(o.lbx, -big)
+        self._ubx = np.minimum(o.ubx, big)
+        self._lin_fn, self._qp_fn = lin, qp
+        self._lin = _Buffered(lin)
+        self._qp = _FreshBuffered(qp)
+        self._qp_names = list(qp.name_in())
+        self._g_eval = _Buffered(ca.Function("rti_g", [z, p], [g, f]))
+        self._steady = _Buffered(o.xbar)
+
+    def _sqp(self, z, p):
+        """``sqp_steps`` damped Gauss-Newton SQP steps from z."""
+        z = z.copy()
+        for _ in range(self.sqp_steps):
+            H, grad, J, gq, gb = self._lin(z, p, self.damping)
+            lbx, ubx = self._lbx - z, self._ubx - z
+            if gb.size:  # lb <= g_i + a dz_col <= ub
+                c = self._bcol
+                lbx[c] = np.maximum(lbx[c], (self._blo - gb) / self._bcoef)
+                ubx[c] = np.minimum(ubx[c], (self._bhi - gb) / self._bcoef)
+            args = {"h": H, "g": grad, "a": J, "lba": self._lba - gq, "uba": self._uba - gq,
+                    "lbx": lbx, "ubx": ubx}
+            (dz, *_) = self._qp(*[args.get(k, 0.0) for k in self._qp_names])
+            z += dz
+        return z
+
+    def _gauss_newton_cost(self, f, z, p):
+        """The cost whose Hessian the QP uses.
+
+        The stage costs are quadratic; the norm target cost
+        ``w_t (sqrt(|d|^2 + eps^2) - eps)`` has almost no curvature along d away
+        from its kink, so its exact Hessian lets a QP step run off along d.  It is
+        replaced by its quadratic majoriser at the linearisation point d_k,
+        ``w_t |d|^2 / (2 s_k)`` with ``s_k = sqrt(|d_k|^2 + eps^2)`` (the IRLS
+        bound), whose curvature ``w_t / s_k`` is isotropic: the step then
+        decreases the cost, not only its model.
+        """
+        mpc = self.mpc
+        if mpc.target_cost != "norm" or mpc.target_weight == 0:
+            return f
+        o, m = mpc.ocp, mpc.model
+        w0 = z[o.idx_w[0].tolist()]
+        rb = o.xbar(w0)[2]
+        r = p[m.nx:m.nx + m.p]
+        d = rb - r
+        eps = mpc.norm_epsilon
+        exact = mpc.target_weight * (ca.sqrt(ca.sumsqr(d) + eps ** 2) - eps)
+        # s_k enters as a constant of the Hessian (evaluated at the linearisation point)
+        zk = ca.SX.sym("zk", z.numel())
+        sk = ca.sqrt(ca.sumsqr(o.xbar(zk[o.idx_w[0].tolist()])[2] - r) + eps ** 2)
+        major = mpc.target_weight * ca.sumsqr(d) / (2 * sk)
+        gn = f - exact + major
+        return ca.substitute(gn, zk, z)
+
+    def _guess(self, x0, warm_start):
+        """Linearisation point: the previous SQP iterate (or plan) shifted one stage."""
+        mpc, o = self.mpc, self.mpc.ocp
+        zp = getattr(warm_start, "_rti_z", None) if self.keep_iterate else None
+        if zp is None:
+            return mpc._initial_guess(x0, warm_start)[0]
+        xs, us, w = zp[o.idx_x], zp[o.idx_u], zp[o.idx_w[0]]
+        xb, ub, _ = self._steady(w)
+        u_last = mpc._terminal_law(xs[-1], xb, ub)
+        z = zp.copy()
+        z[o.idx_x] = np.vstack([x0, xs[2:], mpc._step_eval(xs[-1], u_last)[0]])
+        z[o.idx_u] = np.vstack([us[1:], u_last])
+        return z
+
+    def _verify(self, z, x0, p):
+        """Roll the plan's inputs out through the true model; (rolled-out z, cost, problem or None)."""
+        mpc, o, m = self.mpc, self.mpc.ocp, self.mpc.model
+        us = z[o.idx_u]
+        if not np.all(np.isfinite(z)):
+            return z, np.inf, "non-finite QP step"
+        zr = z.copy()
+        xs = m.simulate(x0, us)
+        zr[o.idx_x] = xs
+        g, f = self._g_eval(zr, p)
+        if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(g))):
+            return zr, np.inf, "non-finite rollout"
+        # exact: the states of stages 1..N-1 and every input in the true constraints
+        worst = max(float(np.max(m.state_violation(xs[1:-1]), initial=0.0)),
+                    float(np.max(m.input_violation(us), initial=0.0)))
+        if worst > 0.0:
+            return zr, f[0], f"rollout violates a state/input constraint by {worst:.2g}"
+        viol = np.maximum(g - o.ubg, o.lbg - g)
+        bviol = np.maximum(zr - o.ubx, o.lbx - zr)
+        bviol[o.idx_x[-1]] = 0.0  # the terminal state is checked through its own rows
+        tol = np.where(self._terminal_row, self.terminal_tol, 1e-6)
+        if np.any(viol > tol) or np.any(bviol > 1e-6):
+            i = int(np.argmax(viol - tol))
+            what = "terminal" if self._terminal_row[i] else "path"
+            return zr, f[0], (f"rollout misses a {what} constraint by {max(viol.max(), bviol.max()):.2g}")
+        return zr, f[0], None
+
+    def solve(self, x0, reference, warm_start=None):
+        """One real-time solve of problem (4); same contract as :meth:`TrackingMPC.solve`.
+
+        Returns
+        -------
+        MPCSolution
+            ``success`` is True when the rolled-out plan passed every check;
+            else the shifted previous plan with ``fallback=True``.  Either way the
+            new SQP iterate is kept (attribute ``_rti_z``) as the next linearisation
+            point, so a rejected step still makes progress.
+        """
+        mpc = self.mpc
+        x0, reference = mpc._validate(x0, reference)
+        if warm_start is None:
+            # the NLP backend's full solve (TrackingMPC routes backend="rti" here)
+            return getattr(mpc, "_solve_nlp", mpc.solve)(x0, reference)
+        t0 = time.perf_counter()
+        p = np.concatenate([x0, reference])
+        z = self._sqp(self._guess(x0, warm_start), p)
+        zr, cost, problem = self._verify(z, x0, p)
+        elapsed = time.perf_counter() - t0
+        word = f"rti: {self.sqp_steps} SQP step(s)"
+        if problem is not None:
+            sol = mpc._fallback(x0, reference, warm_start, f"{word} -> rejected: {problem}",
+                                elapsed, self.sqp_steps)
+        else:
+            sol = mpc._unpack(zr, x0, reference, None, None, word, float(cost))
+            sol.solve_time, sol.iterations = elapsed, self.sqp_steps
+        sol._rti_z = z
+        return sol
