@@ -1,0 +1,248 @@
+"""Benchmark of issue 12: speed without hangs (worker processes, fleets of 4-400, RTI, tails, hexagon).
+
+Every figure is measured side by side in ONE run, the things compared interleaved;
+the machine is small (2 cores) and shared, so medians and ratios are what count.
+
+* ``fleets``: one iteration of Algorithm 1 (wall time between the ends of two
+  consecutive iterations, taken in ``simulate_mpcc``'s callback; iteration 0,
+  the cold start, is not timed) for M = 4, 25, 100, 400 bicycles (the fleets of
+  ``bench_fleet.py``: one unit of area per robot, seed 0, paper options with the
+  large-fleet fatrop setting, N = 20), for
+
+  - ``ipopt`` serial: the reference backend, the baseline of the targets;
+  - ``fatrop`` serial, in-process;
+  - ``fatrop`` with ``workers=1`` and ``workers=W`` (W = usable cores), the
+    worker processes of :mod:`mpcc.fleet.workers` (time limit 10 s per solve);
+  - ``rti`` (the real-time iteration backend) when this mpcc has it.
+
+  Reported per M and mode: median / p95 iteration ms, ms per robot, and the
+  worker events (kills).  Targets: M = 100 fatrop with workers <= 0.2 x IPOPT;
+  worker speed-up (workers=1 / workers=W) >= 1.7 at M = 100; growth exponent.
+  Runs bounded by the worker pool's time limit cannot hang; the in-process runs
+  (IPOPT, fatrop serial) are those of today and could (fatrop 1.1.8), so M >= 100
+  in-process fatrop runs use the large-fleet fatrop setting.
+* ``hexagon``: the general case of issue 12 (``hexagon_case.py``: six bicycles,
+  irregular hexagon, Gaussian mixture, 300 iterations): ``simulate_mpcc`` with
+  today's defaults against the new default path (``workers="auto"``), with the
+  end compared to Lloyd's (H within 2 %, every robot within 0.02 of its centroid).
+* ``tails``: solve times right after a reference update in the paper
+  reproduction (p95, max) -- reported, see the note in the output.
+
+``MPCC_FAST=1`` (or ``--quick``): a smoke test of a few seconds (M = 4, 25, 2-3
+iterations, 30 hexagon iterations), figures not comparable with the targets,
+every ``met`` false.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import os
+import sys
+import time
+
+import numpy as np
+
+import mpcc
+from mpcc.paper import PAPER_MPC_OPTIONS
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+if HERE not in sys.path:
+    sys.path.insert(0, HERE)
+
+from hexagon_case import hexagon_case  # noqa: E402
+
+SIZES = (4, 25, 100, 400)
+TARGETS = {"fleet100_ratio_to_ipopt": 0.2, "worker_speedup": 1.7, "hexagon_ratio": 0.2,
+           "hexagon_cost_rel": 0.02, "hexagon_centroid": 0.02}
+
+
+def _stats(samples, scale=1.0):
+    s = scale * np.asarray(samples, dtype=float)
+    if s.size == 0:
+        return None
+    return {"median": float(np.median(s)), "p95": float(np.percentile(s, 95)),
+            "min": float(s.min()), "max": float(s.max()), "n": int(s.size)}
+
+
+def _cores():
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def fleet_setup(M, seed=0):
+    """Square of side sqrt(M), M bicycles uniform (seed) at least 0.05 from the walls."""
+    side = float(np.sqrt(M))
+    rng = np.random.default_rng(seed)
+    x0 = np.zeros((M, 4))
+    x0[:, :2] = rng.uniform(0.05, side - 0.05, (M, 2))
+    return mpcc.ConvexPolygon.box(0.0, 0.0, side, side), x0
+
+
+def _fleet_options():
+    options = copy.deepcopy(PAPER_MPC_OPTIONS)
+    options["solver_options"] = {**options.get("solver_options", {}), "fatrop.linsol_lu_fact_tol": 1e-3}
+    return options
+
+
+def _has_rti():
+    try:
+        from mpcc.control import rti  # noqa: F401
+    except ImportError:
+        return False
+    from mpcc.control.mpc import BACKENDS
+
+    return "rti" in BACKENDS
+
+
+def run_fleet(M, backend, workers, iterations, seed=0):
+    """One timed fleet run; dict with iteration_ms samples, events, end state."""
+    region, x0 = fleet_setup(M, seed)
+    stamps = []
+    t0 = time.perf_counter()
+    res = mpcc.simulate_mpcc(mpcc.Bicycle(), x0, region, iterations=iterations, horizon=20,
+                             backend=backend, progress=False, workers=workers,
+                             callback=lambda k, view: stamps.append(time.perf_counter()),
+                             **_fleet_options())
+    wall = time.perf_counter() - t0
+    return {"iteration_ms": (1e3 * np.diff(stamps)).tolist(), "wall_s": wall,
+            "events": res.metadata.get("worker_events", []),
+            "failures": int((~res.success).sum()), "fallbacks": int(res.fallback.sum()),
+            "states": res.states}
+
+
+def fleets(sizes=SIZES, iterations=6, repeats=1):
+    cores = _cores()
+    modes = [("ipopt", None), ("fatrop", None), ("fatrop", 1), ("fatrop", cores)]
+    if _has_rti():
+        modes.append(("rti", cores))
+    out = {"sizes": {}, "cores": cores, "modes": [f"{b}/{w or 'serial'}" for b, w in modes]}
+    for M in sizes:
+        samples = {m: [] for m in out["modes"]}
+        extra = {m: {"events": [], "failures": 0, "fallbacks": 0} for m in out["modes"]}
+        ends = {}
+        its = iterations if M <= 100 else max(3, iterations // 2)
+        for rep in range(repeats):
+            order = modes if rep % 2 == 0 else modes[::-1]
+            for backend, workers in order:
+                key = f"{backend}/{workers or 'serial'}"
+                r = run_fleet(M, backend, workers, its)
+                samples[key] += r["iteration_ms"]
+                extra[key]["events"] += r["events"]
+                extra[key]["failures"] += r["failures"]
+                extra[key]["fallbacks"] += r["fallbacks"]
+                ends[key] = r["states"]
+        entry = {"iterations": its}
+        for key in out["modes"]:
+            st = _stats(samples[key])
+            entry[key] = {"iteration_ms": st, "per_robot_ms": st["median"] / M if st else None,
+                          **extra[key]}
+        ref = entry["ipopt/serial"]["iteration_ms"]["median"]
+        for key in out["modes"]:
+            entry[key]["ratio_to_ipopt"] = entry[key]["iteration_ms"]["median"] / ref
+        w1, wn = entry["fatrop/1"]["iteration_ms"]["median"], entry[f"fatrop/{cores}"]["iteration_ms"]["median"]
+        entry["worker_speedup"] = w1 / wn
+        entry["workers_bit_identical_to_serial"] = bool(
+            np.array_equal(ends["fatrop/serial"], ends[f"fatrop/{cores}"])
+            and not entry[f"fatrop/{cores}"]["events"])
+        out["sizes"][str(M)] = entry
+    Ms = np.array([int(m) for m in out["sizes"]], float)
+    if len(Ms) >= 2:
+        for key in out["modes"]:
+            t = np.array([out["sizes"][str(int(m))][key]["iteration_ms"]["median"] for m in Ms])
+            out.setdefault("exponent", {})[key] = float(np.polyfit(np.log(Ms), np.log(t), 1)[0])
+    return out
+
+
+def hexagon(iterations=300):
+    """Today's default path against the new one on the hexagon case; ends against Lloyd's."""
+    model, x0, region, density = hexagon_case()
+    lloyd = mpcc.lloyd(x0[:, :2], region, density, iterations=2000, tol=1e-13)
+    h_star = float(lloyd.costs[-1])
+    out = {"iterations": iterations, "lloyd_cost": h_star}
+    runs = {"today": {"backend": "ipopt"},  # today's default: TrackingMPC's backend and options
+            "new": {"workers": "auto"}}
+    for name, kw in runs.items():
+        t0 = time.perf_counter()
+        res = mpcc.simulate_mpcc(model, x0, region, density=density, iterations=iterations,
+                                 progress=False, **kw)
+        wall = time.perf_counter() - t0
+        s = res.summary()
+        first = res.solve_times[:5].max(axis=1)
+        out[name] = {"options": {k: str(v) for k, v in kw.items()}, "wall_s": wall,
+                     "backend": s["backend"], "final_cost": s["final_cost"],
+                     "cost_rel_to_lloyd": s["final_cost"] / h_star - 1.0,
+                     "max_distance_to_centroid": s["max_distance_to_centroid"],
+                     "first_iterations_slowest_solve_ms": (1e3 * first).tolist(),
+                     "solve_ms": _stats(res.solve_times.ravel(), 1e3),
+                     "solver_failures": s["solver_failures"],
+                     "worker_events": res.metadata.get("worker_events", [])}
+    out["ratio"] = out["new"]["wall_s"] / out["today"]["wall_s"]
+    n = out["new"]
+    out["same_end"] = bool(abs(n["cost_rel_to_lloyd"]) <= TARGETS["hexagon_cost_rel"]
+                           and n["max_distance_to_centroid"] <= TARGETS["hexagon_centroid"])
+    return out
+
+
+def run(quick=None):
+    """Issue-12 figures and targets (see the module docstring)."""
+    quick = os.environ.get("MPCC_FAST") == "1" if quick is None else bool(quick)
+    out = {"quick": quick, "cores": _cores(),
+           "load_average_1min": os.getloadavg()[0] if hasattr(os, "getloadavg") else None,
+           "note": "2-core machine shared with other agents: compare ratios measured in this run"}
+    t0 = time.perf_counter()
+    if quick:
+        out["fleets"] = fleets(sizes=(4, 25), iterations=3)
+        out["hexagon"] = hexagon(iterations=30)
+    else:
+        out["fleets"] = fleets(sizes=SIZES, iterations=6)
+        out["hexagon"] = hexagon(iterations=300)
+    out["wall_time_s"] = time.perf_counter() - t0
+    fl, hx = out["fleets"], out["hexagon"]
+    cores = fl["cores"]
+    big = fl["sizes"].get("100")
+    targets = {}
+    if big is not None:
+        targets["12_fleet100_ratio_to_ipopt"] = {
+            "measured": big[f"fatrop/{cores}"]["ratio_to_ipopt"], "target": TARGETS["fleet100_ratio_to_ipopt"],
+            "fatrop_workers_median_ms": big[f"fatrop/{cores}"]["iteration_ms"]["median"],
+            "baseline": "ipopt serial, same M, same run",
+            "baseline_median_ms": big["ipopt/serial"]["iteration_ms"]["median"],
+            "met": (not quick) and big[f"fatrop/{cores}"]["ratio_to_ipopt"] <= TARGETS["fleet100_ratio_to_ipopt"]}
+        targets["12_worker_speedup_M100"] = {
+            "measured": big["worker_speedup"], "target": TARGETS["worker_speedup"], "workers": cores,
+            "baseline": "workers=1, same M, same run",
+            "bit_identical_to_serial": big["workers_bit_identical_to_serial"],
+            "met": (not quick) and big["worker_speedup"] >= TARGETS["worker_speedup"]}
+        if "rti/" + str(cores) in big:
+            targets["12_fleet100_rti_ms"] = {
+                "measured": big[f"rti/{cores}"]["iteration_ms"]["median"], "target": "20 ms class",
+                "baseline_ipopt_ms": big["ipopt/serial"]["iteration_ms"]["median"],
+                "met": (not quick) and big[f"rti/{cores}"]["iteration_ms"]["median"] <= 20.0}
+    if "exponent" in fl:
+        targets["12_growth_exponent"] = {"measured": fl["exponent"], "target": "about 1 (linear)",
+                                         "met": None}
+    targets["12_hexagon_ratio"] = {
+        "measured": hx["ratio"], "target": TARGETS["hexagon_ratio"],
+        "new_wall_s": hx["new"]["wall_s"], "baseline": "today's defaults (ipopt serial), same run",
+        "baseline_wall_s": hx["today"]["wall_s"], "same_end": hx["same_end"],
+        "met": (not quick) and hx["same_end"] and hx["ratio"] <= TARGETS["hexagon_ratio"]}
+    out["targets"] = targets
+    return out
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", default=None)
+    args = ap.parse_args()
+    res = run(quick=args.quick)
+
+    def clean(o):
+        if isinstance(o, dict):
+            return {k: clean(v) for k, v in o.items() if k != "states"}
+        if isinstance(o, list):
+            return [clean(v) for v in o]
+        return o
+
+    json.dump(clean(res), sys.stdout, indent=2)
+    print()
