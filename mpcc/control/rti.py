@@ -75,13 +75,18 @@ class RealTimeIteration:
         The controller whose transcription (``mpc.ocp``) is solved; its NLP
         backend serves the cold start.
     sqp_steps : int
-        SQP steps per solve (default 1).
+        SQP steps per solve (default 2).
     damping : float
         Levenberg-Marquardt damping added to the Hessian (default 10).
     terminal_tol : float
-        How far the rolled-out plan may miss the terminal constraint (default 1e-3);
-        every other constraint is met exactly (states, inputs) or to 1e-6 (the
-        tightened rows).
+        How far the rolled-out plan may miss the terminal constraint before it is
+        rejected (default ``inf``: not checked).  Every other constraint of the
+        rolled-out plan is checked exactly (states of stages 1..N-1, inputs) or to
+        1e-6 (the tightened rows, the steady state).  Measured on the paper's
+        problem: with 1e-2 most steps after a reference update are rejected and
+        the fleet stalls (H(100) 1.35 x the optimum), so the default gives up
+        the terminal constraint's guarantee (recursive feasibility) and keeps
+        only its first-order (linearised) version; see the module notes.
     qp_solver : str
         CasADi conic plugin (default ``"hpipm"``; ``"qrqp"`` is a slower,
         structure-blind alternative).
@@ -89,7 +94,7 @@ class RealTimeIteration:
         Options of the QP plugin (default for HPIPM: ``mode = "speed_abs"``).
     """
 
-    def __init__(self, mpc, sqp_steps=1, damping=10.0, terminal_tol=1e-3, qp_solver="hpipm",
+    def __init__(self, mpc, sqp_steps=2, damping=10.0, terminal_tol=np.inf, qp_solver="hpipm",
                  qp_options=None):
         if isinstance(sqp_steps, bool) or not isinstance(sqp_steps, (int, np.integer)) or sqp_steps < 1:
             raise ValueError(f"sqp_steps must be a positive integer, got {sqp_steps!r}")
@@ -99,7 +104,7 @@ class RealTimeIteration:
         if not ca.has_conic(qp_solver):
             raise ValueError(f"QP solver {qp_solver!r} is not available in this CasADi build")
         terminal_tol = float(terminal_tol)
-        if not (np.isfinite(terminal_tol) and terminal_tol > 0):
+        if not terminal_tol > 0:
             raise ValueError(f"terminal_tol must be positive, got {terminal_tol}")
         self.terminal_tol = terminal_tol
         self.keep_iterate = True
