@@ -190,6 +190,9 @@ class RealTimeIteration:
         self._qp_names = list(qp.name_in())
         self._g_eval = _Buffered(ca.Function("rti_g", [z, p], [g, f]))
         self._steady = _Buffered(o.xbar)
+        # the rollout in one call: model.function chained N times (the same Function
+        # model.step evaluates, so the same bits; tests/test_rti.py checks it)
+        self._rollout = _Buffered(mpc.model.function.mapaccum("rollout", N))
 
     def _sqp(self, z, p):
         """``sqp_steps`` damped Gauss-Newton SQP steps from z."""
@@ -256,7 +259,8 @@ class RealTimeIteration:
         if not np.all(np.isfinite(z)):
             return z, np.inf, "non-finite QP step"
         zr = z.copy()
-        xs = m.simulate(x0, us)
+        (tail,) = self._rollout(x0, us.ravel())  # (nu, N) and (nx, N), column-major
+        xs = np.vstack([x0, tail.reshape(-1, m.nx)])
         zr[o.idx_x] = xs
         g, f = self._g_eval(zr, p)
         if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(g))):
