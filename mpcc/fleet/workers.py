@@ -33,7 +33,9 @@ import dataclasses
 import os
 import pickle
 import subprocess
+import shutil
 import sys
+import tempfile
 import time
 import traceback
 from multiprocessing.connection import Connection, wait
@@ -99,13 +101,53 @@ def resolve_workers(workers, M):
 
 
 # ----------------------------------------------------------------------------
+# messages
+# ----------------------------------------------------------------------------
+_KEEP = "keep"  # "use the solution you sent last for this robot as the warm start"
+
+
+def _pack(sol):
+    """An MPCSolution as (scalars, array layout, one float64 buffer): cheap to pickle, exact."""
+    scalars, layout, chunks = {}, [], []
+    for name, value in vars(sol).items():
+        if isinstance(value, np.ndarray) and value.dtype == np.float64:
+            layout.append((name, value.shape))
+            chunks.append(value.ravel())
+        else:
+            scalars[name] = value
+    data = np.concatenate(chunks).tobytes() if chunks else b""
+    return scalars, layout, data
+
+
+def _unpack(packed):
+    from mpcc import MPCSolution
+
+    scalars, layout, data = packed
+    flat = np.frombuffer(data, dtype=np.float64)
+    values, at = dict(scalars), 0
+    for name, shape in layout:
+        n = int(np.prod(shape, dtype=int))
+        values[name] = flat[at:at + n].reshape(shape).copy()
+        at += n
+    names = {f.name for f in dataclasses.fields(MPCSolution)}
+    sol = MPCSolution(**{k: v for k, v in values.items() if k in names})
+    for k, v in values.items():
+        if k not in names:
+            setattr(sol, k, v)  # e.g. the real-time iteration's SQP iterate
+    return sol
+
+
+# ----------------------------------------------------------------------------
 # child side
 # ----------------------------------------------------------------------------
 def _child_main():
-    """Entry point of a worker process: ``python -c ... <read fd> <write fd>``."""
-    rfd, wfd = int(sys.argv[1]), int(sys.argv[2])
+    """Entry point of a worker process: ``python -c ... <read fd> <write fd> <heartbeat file>``."""
+    rfd, wfd, beat_path = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
     inbox, outbox = Connection(rfd, writable=False), Connection(wfd, readable=False)
     try:
+        # the heartbeat: [robot being solved (-1: none), time.monotonic() it started / ended],
+        # read by the parent without any message (a hung solve cannot send one)
+        beat = np.memmap(beat_path, dtype=np.float64, mode="r+", shape=(2,))
         specs, robots = pickle.loads(inbox.recv_bytes())
         import mpcc
 
@@ -114,6 +156,7 @@ def _child_main():
             if s not in controllers:
                 model, kwargs = specs[s]
                 controllers[s] = mpcc.TrackingMPC(model, **kwargs)
+        last = {}
         outbox.send(("ready", os.getpid()))
     except BaseException:  # noqa: BLE001 -- reported to the parent, then exit
         outbox.send(("error", -1, traceback.format_exc()))
@@ -126,28 +169,44 @@ def _child_main():
         if msg is None:
             return
         k, jobs = msg
+        t0 = time.perf_counter()
+        answers, failed = [], None
         for i, x, r, warm, delay in jobs:
+            beat[1] = time.monotonic()
+            beat[0] = i
             if delay:
                 time.sleep(delay)  # test hook: a solve that exceeds the time limit
+            if isinstance(warm, str):  # _KEEP
+                warm = last[i]
+            elif warm is not None:
+                warm = _unpack(warm)
             try:
                 sol = controllers[robots[i]].solve(x, r, warm_start=warm)
             except BaseException:  # noqa: BLE001
-                outbox.send(("error", i, traceback.format_exc()))
-                continue
-            outbox.send(("sol", k, i, sol))
-        outbox.send(("done", k))
+                failed = (i, traceback.format_exc())
+                break
+            last[i] = sol
+            answers.append((i, _pack(sol)))
+            beat[0] = -1
+            beat[1] = time.monotonic()
+        if failed is not None:
+            outbox.send(("error", *failed))
+        else:
+            outbox.send(("done", k, answers, time.perf_counter() - t0))
 
 
 # ----------------------------------------------------------------------------
 # parent side
 # ----------------------------------------------------------------------------
 class _Worker:
-    def __init__(self, index, payload, env):
+    def __init__(self, index, payload, env, beat_path):
         self.index = index
+        np.zeros(2).tofile(beat_path)  # robot -1 (none), time 0
+        self.beat = np.memmap(beat_path, dtype=np.float64, mode="r", shape=(2,))
         r_child, w_parent = os.pipe()
         r_parent, w_child = os.pipe()
         code = f"from {__name__} import _child_main; _child_main()"
-        self.proc = subprocess.Popen([sys.executable, "-c", code, str(r_child), str(w_child)],
+        self.proc = subprocess.Popen([sys.executable, "-c", code, str(r_child), str(w_child), beat_path],
                                      pass_fds=(r_child, w_child), env=env, stdin=subprocess.DEVNULL)
         os.close(r_child)
         os.close(w_child)
@@ -247,6 +306,9 @@ class WorkerPool:
         self.delays = dict(delays or {})
         self.groups = [g.tolist() for g in np.array_split(np.arange(M), min(int(workers), M))]
         self.events: list[WorkerEvent] = []
+        self._held = [None] * M  # per robot: the solution its worker sent last (and still holds)
+        self.busy = [0.0] * len(self.groups)
+        """Seconds each worker spent on the last message (from receiving it to its last answer)."""
         self._local = {}  # spec -> TrackingMPC built in this process for fallbacks only
         pickle.dumps(self.specs)  # fail here, not in a child, when a spec does not pickle
         env = dict(os.environ)
@@ -259,6 +321,7 @@ class WorkerPool:
             here = os.path.dirname(os.path.abspath(__file__))
             env["PYTHONPATH"] = os.pathsep.join([here] + [p for p in [env.get("PYTHONPATH")] if p])
         self._env = env
+        self._dir = tempfile.mkdtemp(prefix="mpcc-workers-")
         self._workers = []
         try:
             for w in range(len(self.groups)):
@@ -272,7 +335,7 @@ class WorkerPool:
     def _start(self, w):
         robots = {i: self.spec_of[i] for i in self.groups[w]}
         payload = pickle.dumps((self.specs, robots))
-        return _Worker(w, payload, self._env)
+        return _Worker(w, payload, self._env, os.path.join(self._dir, f"heartbeat-{w}"))
 
     @property
     def n_workers(self):
@@ -309,44 +372,54 @@ class WorkerPool:
             wk.wait_ready(self.start_timeout)
         out = [None] * M
         pending = {}
-        now = time.perf_counter()
+        sent = time.monotonic()
         for w, wk in enumerate(self._workers):
-            jobs = [(i, states[i], references[i], warm_starts[i],
-                     float(self.delays.get((int(iteration), i), 0.0))) for i in self.groups[w]]
+            jobs = []
+            for i in self.groups[w]:
+                ws = warm_starts[i]
+                # the worker still holds the solution it sent: send a marker, not the arrays
+                msg_ws = None if ws is None else (_KEEP if ws is self._held[i] else _pack(ws))
+                jobs.append((i, states[i], references[i], msg_ws,
+                             float(self.delays.get((int(iteration), i), 0.0))))
             wk.send.send((int(iteration), jobs))
-            pending[w] = {"left": list(self.groups[w]), "since": now}
+            pending[w] = wk
+        poll = min(0.25, self.time_limit / 4)
         while pending:
-            now = time.perf_counter()
-            deadline = min(p["since"] + self.time_limit for p in pending.values())
-            ready = wait([self._workers[w].recv for w in pending], timeout=max(0.0, deadline - now))
-            by_conn = {id(self._workers[w].recv): w for w in pending}
-            for conn in ready:
+            by_conn = {id(wk.recv): w for w, wk in pending.items()}
+            for conn in wait([wk.recv for wk in pending.values()], timeout=poll):
                 w = by_conn[id(conn)]
                 try:
                     msg = conn.recv()
                 except (EOFError, OSError):
-                    self._lost(w, iteration, pending.pop(w), "died", out, states, references,
+                    self._lost(w, iteration, "died", time.monotonic() - sent, out, states, references,
                                warm_starts)
-                    continue
-                if msg[0] == "sol":
-                    _, k, i, sol = msg
-                    out[i] = sol
-                    pending[w]["left"].remove(i)
-                    pending[w]["since"] = time.perf_counter()
-                elif msg[0] == "done":
                     pending.pop(w)
-                else:  # a Python exception in the solve: the serial run would raise it too
+                    continue
+                if msg[0] != "done":  # a Python exception in a solve: the serial run raises it too
                     raise RuntimeError(f"robot {msg[1]}: the solve raised in worker {w}:\n{msg[2]}")
-            now = time.perf_counter()
-            for w in [w for w, p in pending.items() if now - p["since"] >= self.time_limit]:
-                self._lost(w, iteration, pending.pop(w), "timeout", out, states, references,
-                           warm_starts)
+                for i, packed in msg[2]:
+                    out[i] = self._held[i] = _unpack(packed)
+                self.busy[w] = msg[3]
+                pending.pop(w)
+            now = time.monotonic()
+            for w in list(pending):
+                robot, stamp = pending[w].beat
+                # time since the current solve began (or since the last one ended, or
+                # since the message was sent if the worker has not picked it up yet)
+                waited = now - max(float(stamp), sent)
+                if waited >= self.time_limit:
+                    self._lost(w, iteration, "timeout", waited, out, states, references,
+                               warm_starts, robot=int(robot))
+                    pending.pop(w)
         return out
 
-    def _lost(self, w, iteration, pend, kind, out, states, references, warm_starts):
-        waited = time.perf_counter() - pend["since"]
-        left = pend["left"]
+    def _lost(self, w, iteration, kind, waited, out, states, references, warm_starts, robot=-1):
+        left = [i for i in self.groups[w] if out[i] is None]
+        robot = robot if robot in left else (left[0] if left else -1)
+        left = [robot] + [i for i in left if i != robot] if left else left
         self._workers[w].kill()
+        for i in self.groups[w]:
+            self._held[i] = None  # the new worker holds no warm starts
         self._workers[w] = self._start(w)  # starts building now; waited for at the next solve
         if not left:
             return
@@ -374,6 +447,9 @@ class WorkerPool:
         for wk in getattr(self, "_workers", []):
             wk.close()
         self._workers = []
+        if getattr(self, "_dir", None):
+            shutil.rmtree(self._dir, ignore_errors=True)
+            self._dir = None
 
     def __enter__(self):
         return self
