@@ -16,8 +16,9 @@ import numpy as np
 import pytest
 
 import mpcc
+from mpcc.experiments.paper import PAPER_MPC_OPTIONS, paper_setup
+from mpcc.fleet import workers as workers_module
 from mpcc.fleet.workers import WorkerPool, resolve_workers
-from mpcc.paper import PAPER_MPC_OPTIONS, paper_setup
 
 HERE = os.path.join(os.path.dirname(__file__), "data")
 K = 4
@@ -50,10 +51,11 @@ def test_workers_give_the_serial_result_bit_for_bit(setup, serial):
     assert not par.timeouts.any()
 
 
-def test_a_solve_past_the_time_limit_is_killed_recorded_and_survived(setup, serial):
+def test_a_solve_past_the_time_limit_is_killed_recorded_and_survived(setup, serial, monkeypatch):
     # robot 0's solve at iteration 2 sleeps 60 s in its worker (robots 0 and 1 share it)
+    monkeypatch.setattr(workers_module, "_TEST_DELAYS", {(2, 0): 60.0})
     t0 = time.perf_counter()
-    res = _run(setup, workers=2, time_limit=1.5, _worker_delays={(2, 0): 60.0})
+    res = _run(setup, workers=2, time_limit=1.5)
     wall = time.perf_counter() - t0
     assert wall < 30, f"the fleet stalled: {wall:.1f} s"
     assert res.iterations == K
@@ -117,6 +119,10 @@ def test_worker_arguments_are_checked(setup):
         _run(setup, workers=1.5)
     with pytest.raises(ValueError, match="time_limit"):
         _run(setup, workers=1, time_limit=-1.0)
+    with pytest.raises(ValueError, match="workers"):
+        _run(setup, time_limit=1.0)
+    with pytest.raises(ValueError, match="not both"):
+        _run(setup, workers=2, parallel=2)
     assert resolve_workers(None, 4) is None
     assert resolve_workers(8, 4) == 4
     assert 1 <= resolve_workers("auto", 4) <= 4

@@ -53,8 +53,23 @@ class Agent:
         x_next : (nx,) ndarray
             ``model.step(x, solution.u0)``, the applied successor.
         """
-        x = self.x  # line 4: measure the state
-        sol = self.controller.solve(x, reference, warm_start=self.previous)  # line 5
+        sol = self.controller.solve(self.x, reference, warm_start=self.previous)  # lines 4-5
+        return self.apply(sol)
+
+    def apply(self, sol):
+        """Line 6: apply the first input of ``sol`` (solved here or in a worker process).
+
+        Parameters
+        ----------
+        sol : MPCSolution
+            The solution of (4) for this robot's current state.
+
+        Returns
+        -------
+        solution : MPCSolution
+        x_next : (nx,) ndarray
+        """
+        x = self.x
         u0 = np.asarray(sol.u0, dtype=float).reshape(-1)
         if not np.all(np.isfinite(u0)):
             raise RuntimeError(f"robot {self.index}: the MPC returned a non-finite input {u0} "

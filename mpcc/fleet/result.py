@@ -76,6 +76,13 @@ class FleetResult:
 
     # -- derived sizes ------------------------------------------------------
     @property
+    def timeouts(self) -> np.ndarray:
+        """(K, M) bool: the robot's solve was cut off by a worker time limit (its worker
+        process was killed and restarted; the robot applied its fallback plan).  Only
+        runs with ``workers=`` have them; the events are in ``metadata["worker_events"]``."""
+        return np.char.startswith(np.asarray(self.statuses, dtype=str), "timeout")
+
+    @property
     def iterations(self) -> int:
         """K, the number of iterations run."""
         return int(self.inputs.shape[0])

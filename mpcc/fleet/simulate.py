@@ -161,8 +161,9 @@ def _threads(parallel, M):
 
 def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None, backend=None, *,
                   mpc_options=None, robot_options=None, gate_tol=None, callback=None,
-                  record_predictions=True, optimal_cost=None, parallel=None, progress=True,
-                  checkpoint=None, checkpoint_every=10, seed=None, **options):
+                  record_predictions=True, optimal_cost=None, parallel=None, workers=None,
+                  time_limit=None, progress=True, checkpoint=None, checkpoint_every=10, seed=None,
+                  **options):
     """Run Algorithm 1 (model predictive coverage control) for a fleet.
 
     Parameters
@@ -207,6 +208,18 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         solver must not be called from two threads at once).  Results are bit
         for bit those of the serial run; the speed-up is small (solves hold the
         GIL part of the time).
+    workers : None, int or "auto", optional
+        Worker processes for the robots' solves (:mod:`mpcc.fleet.workers`): None
+        (default) solves in this process; an int, that many processes (at most M);
+        ``"auto"``, one per usable core.  Each worker builds its controllers once
+        and gets one message per iteration.  A worker whose solve does not return
+        within ``time_limit`` is killed and restarted; its robots apply their
+        fallback plan (status ``"timeout: ..."``, :attr:`FleetResult.timeouts`) and
+        the event is listed in ``metadata["worker_events"]``, so no run can hang.
+        A run without such an event is bit for bit the serial run.  Starting the
+        workers takes about a second (imports, solver builds).
+    time_limit : float, optional
+        Seconds one solve may take in a worker (default 10); only with ``workers``.
     progress : bool
         Show a tqdm progress bar.
     checkpoint : str or os.PathLike, optional
@@ -242,8 +255,19 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     if callback is not None and not callable(callback):
         raise ArgumentTypeError("callback must be callable(k, result)")
     M, K = len(setup.x0), setup.iterations
+    from .workers import DEFAULT_TIME_LIMIT, WorkerFleet, resolve_workers, worker_specs
+
+    n_workers = resolve_workers(workers, M)
+    if n_workers is not None and parallel is not None:
+        raise ValueError("pass either parallel (threads) or workers (processes), not both")
+    if time_limit is not None and n_workers is None:
+        raise ValueError("time_limit bounds the solves of worker processes; pass workers= too")
+    time_limit = DEFAULT_TIME_LIMIT if time_limit is None else time_limit
     groups = [g.tolist() for g in np.array_split(np.arange(M), _threads(parallel, M))]
-    controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups)
+    if n_workers is None:
+        controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups)
+    else:
+        controllers = [None] * M  # built in the worker processes
     opts0 = setup.options[0]
     md = {
         "algorithm": "Algorithm 1 (Carron & Zeilinger 2020)",
@@ -282,9 +306,21 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         c0, h0 = coverage(rec.positions_of(setup.x0))   # line 1
         rec.start(setup.x0, c0, h0)
 
-    fleet = LocalFleet(agents, groups)
-    bar = _progress_bar(progress, K, start)
+    if n_workers is None:
+        fleet = LocalFleet(agents, groups)
+    else:
+        fleet = WorkerFleet(agents, *worker_specs(setup.models, setup.robot_models, setup.options),
+                            n_workers, time_limit=time_limit, start=start)
+    run_md = {"workers": n_workers}
+
+    def result():
+        if n_workers is not None:
+            run_md["worker_events"] = fleet.events
+        return rec.result(**run_md)
+
+    bar = None
     try:
+        bar = _progress_bar(progress, K, start)
         r = rec.arrays["references"][start].copy()
         e = rec.arrays["errors"][start].copy()
         for k in range(start, K):
@@ -299,14 +335,14 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             if bar is not None:
                 bar.update(1)
             if checkpoint is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == K):
-                save_checkpoint(checkpoint, rec.result(), agents)
+                save_checkpoint(checkpoint, result(), agents)
             if callback is not None:
-                callback(k, rec.result())
+                callback(k, result())
     finally:
         if bar is not None:
             bar.close()
         fleet.close()
-    return rec.result()
+    return result()
 
 
 def _progress_bar(progress, total, initial):

@@ -42,7 +42,11 @@ from multiprocessing.connection import Connection, wait
 
 import numpy as np
 
-__all__ = ["WorkerPool", "WorkerEvent", "resolve_workers"]
+__all__ = ["WorkerEvent", "WorkerFleet", "WorkerPool", "resolve_workers"]
+
+_TEST_DELAYS = {}
+"""Test hook: ``{(iteration, robot): seconds}`` a worker sleeps before that solve
+(used when a pool is built without ``delays``); tests monkeypatch it."""
 
 DEFAULT_TIME_LIMIT = 10.0
 """Seconds a worker may take for one robot's solve before it is killed."""
@@ -154,8 +158,8 @@ def _child_main():
         controllers = {}
         for i, s in robots.items():
             if s not in controllers:
-                model, kwargs = specs[s]
-                controllers[s] = mpcc.TrackingMPC(model, **kwargs)
+                model, options = specs[s]
+                controllers[s] = mpcc.TrackingMPC(model, options)
         last = {}
         outbox.send(("ready", os.getpid()))
     except BaseException:  # noqa: BLE001 -- reported to the parent, then exit
@@ -262,9 +266,9 @@ class WorkerPool:
 
     Parameters
     ----------
-    specs : list of (Model, dict)
+    specs : list of (Model, MPCOptions or dict)
         Controller specifications: the model (with the region already added)
-        and the keyword options of :class:`mpcc.TrackingMPC`.  Must pickle.
+        and the options of :class:`mpcc.TrackingMPC`.  Must pickle.
     spec_of : sequence of int, length M
         The spec of each robot.
     workers : int
@@ -303,7 +307,7 @@ class WorkerPool:
         self.spec_of = spec_of
         self.time_limit = float(time_limit)
         self.start_timeout = float(start_timeout)
-        self.delays = dict(delays or {})
+        self.delays = dict(_TEST_DELAYS if delays is None else delays)
         self.groups = [g.tolist() for g in np.array_split(np.arange(M), min(int(workers), M))]
         self.events: list[WorkerEvent] = []
         self._held = [None] * M  # per robot: the solution its worker sent last (and still holds)
@@ -438,8 +442,8 @@ class WorkerPool:
         if s not in self._local:
             import mpcc
 
-            model, kwargs = self.specs[s]
-            self._local[s] = mpcc.TrackingMPC(model, **kwargs)
+            model, options = self.specs[s]
+            self._local[s] = mpcc.TrackingMPC(model, options)
         return self._local[s]
 
     def close(self):
@@ -463,6 +467,75 @@ class WorkerPool:
                 wk.kill()
         except Exception:  # noqa: BLE001,S110 -- interpreter shutdown
             pass
+
+
+class WorkerFleet:
+    """Lines 4-6 of Algorithm 1 with the solves in worker processes (see :class:`WorkerPool`).
+
+    The drop-in counterpart of :class:`mpcc.fleet.agents.LocalFleet`: the agents keep
+    their state and previous plan here; each iteration sends every robot's
+    (state, reference, warm start) to its worker and applies the answers with
+    :meth:`Agent.apply`.
+
+    Parameters
+    ----------
+    agents : list of M Agent
+    specs, spec_of, workers, time_limit
+        As for :class:`WorkerPool`.
+    start : int
+        Index of the first iteration (a resumed run's).
+    """
+
+    def __init__(self, agents, specs, spec_of, workers, time_limit=DEFAULT_TIME_LIMIT, start=0):
+        self.agents = agents
+        self.k = int(start)
+        self.pool = WorkerPool(specs, spec_of, workers, time_limit=time_limit)
+
+    @property
+    def events(self):
+        """list of dict: the pool's kills so far (:class:`WorkerEvent` as dicts)."""
+        return [e.as_dict() for e in self.pool.events]
+
+    def act(self, references):
+        """Step every agent towards its reference; list of M (MPCSolution, x_next)."""
+        sols = self.pool.solve(self.k, [ag.x for ag in self.agents], references,
+                               [ag.previous for ag in self.agents])
+        self.k += 1
+        return [ag.apply(sol) for ag, sol in zip(self.agents, sols)]
+
+    def close(self):
+        """Stop the worker processes."""
+        self.pool.close()
+
+
+def worker_specs(models, robot_models, options):
+    """Controller specs for a :class:`WorkerPool`: one per (model object, options) pair.
+
+    Parameters
+    ----------
+    models : list of M Model
+        The models as given (robots given the same object share a controller).
+    robot_models : list of M Model
+        The same models with the region added.
+    options : list of M MPCOptions
+
+    Returns
+    -------
+    specs : list of (Model, MPCOptions)
+    spec_of : list of M int
+    """
+    import json
+
+    from .io import jsonable
+
+    index, specs, spec_of = {}, [], []
+    for i, m in enumerate(models):
+        key = (id(m), json.dumps(jsonable(options[i].to_dict()), sort_keys=True))
+        if key not in index:
+            index[key] = len(specs)
+            specs.append((robot_models[i], options[i]))
+        spec_of.append(index[key])
+    return specs, spec_of
 
 
 if __name__ == "__main__":  # pragma: no cover
