@@ -169,9 +169,22 @@ class TrackingMPC:
         # solve, is built on the first failure: most fatrop runs never need it, and
         # building it is a third of the start-up of a short run.
         self._solvers, self._buffers = {}, {}
-        self._buffer(self.backend)
+        self._buffer(self._nlp_backend)
         self._steady_eval = Buffered(self.ocp.xbar)
         self._step_eval = Buffered(model.function)
+        self._rti = None
+        if self.backend == "rti":  # the real-time iteration; the NLP backend does cold starts
+            from .rti import RealTimeIteration
+
+            rti = {k[4:]: v for k, v in self.solver_options.items() if k.startswith("rti.")}
+            self._rti = RealTimeIteration(self, **rti)
+
+    @property
+    def _nlp_backend(self):
+        """The NLP solver of the full solves (for ``"rti"``: fatrop, else IPOPT)."""
+        if self.backend != "rti":
+            return self.backend
+        return "fatrop" if ca.has_nlpsol("fatrop") else "ipopt"
 
     # the options, read through (one place holds them)
     horizon = property(lambda self: self.options.horizon, doc="int: the horizon N.")
@@ -364,6 +377,8 @@ class TrackingMPC:
         if warm_start is not None and (warm_start.x_pred.shape != (self.horizon + 1, self.model.nx)
                                        or warm_start.w is None or warm_start.w.shape != (self.ocp.nw,)):
             raise ValueError("warm_start comes from a TrackingMPC with another model or horizon")
+        if self._rti is not None and warm_start is not None:
+            return self._rti.solve(x0, reference, warm_start)
         z0, lam_g, lam_x = self._initial_guess(x0, warm_start)
         p = np.concatenate([x0, reference])
         best, statuses, total_time, total_iter = None, [], 0.0, 0
@@ -398,7 +413,8 @@ class TrackingMPC:
 
     def _attempt(self, z_init, lam_g, lam_x, p, x0, reference):
         """One solve, with IPOPT rescuing a failed fatrop solve; (solution or None, status, time, iters)."""
-        order = [self.backend] + (["ipopt"] if self.backend != "ipopt" else [])
+        first = self._nlp_backend
+        order = [first] + (["ipopt"] if first != "ipopt" else [])
         total_time, total_iter, words = 0.0, 0, []
         for name in order:
             buf = self._buffer(name)
@@ -424,7 +440,7 @@ class TrackingMPC:
                 word = "solver_error: " + str(exc).splitlines()[0]
             total_time += time.perf_counter() - t0
             total_iter += int(stats.get("iter_count", 0))
-            words.append(word if name == self.backend else f"{name}: {word}")
+            words.append(word if name == first else f"{name}: {word}")
             if crashed or not ok:
                 continue
             z, g = outs["x"].copy(), outs["g"].copy()
@@ -592,4 +608,7 @@ def available_backends():
     list of str
     """
     order = ("fatrop", "ipopt")
-    return [b for b in order if b in BACKENDS and ca.has_nlpsol(b)]
+    out = [b for b in order if b in BACKENDS and ca.has_nlpsol(b)]
+    if "rti" in BACKENDS and ca.has_conic("hpipm"):
+        out.append("rti")  # fast, but not the same end as the NLP solvers (mpcc.control.rti)
+    return out

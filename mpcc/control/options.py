@@ -19,8 +19,11 @@ TERMINALS = ("steady-state", "ellipsoid", "none")
 """Terminal ingredients (4f) :class:`MPCOptions` accepts."""
 TARGET_COSTS = ("norm", "quadratic")
 """Target costs l_t of (5) :class:`MPCOptions` accepts."""
-BACKENDS = ("ipopt", "fatrop")
-"""NLP solvers :class:`mpcc.TrackingMPC` can build (fatrop where this CasADi build has it)."""
+BACKENDS = ("ipopt", "fatrop", "rti")
+"""Solvers :class:`mpcc.TrackingMPC` can build: the NLP solvers IPOPT and fatrop (where
+this CasADi build has it), and ``"rti"``, the real-time iteration of
+:mod:`mpcc.control.rti` (a fixed number of SQP steps on HPIPM; its cold starts use
+fatrop, else IPOPT)."""
 
 
 @dataclass(frozen=True)
@@ -64,7 +67,9 @@ class MPCOptions:
     """Object with ``.P``, ``.alpha`` and ``.K`` (e.g. from :func:`mpcc.terminal_ingredients`),
     required by ``terminal="ellipsoid"`` and only used by it."""
     backend: str = "ipopt"
-    """NLP solver, one of :data:`BACKENDS`; a failed fatrop solve is retried by IPOPT."""
+    """Solver, one of :data:`BACKENDS`; a failed fatrop solve is retried by IPOPT.
+    ``"rti"`` takes ``solver_options`` ``"rti.sqp_steps"``, ``"rti.damping"``,
+    ``"rti.terminal_tol"`` (see :class:`mpcc.control.rti.RealTimeIteration`)."""
     max_solver_iterations: int = None
     """Iteration cap of every solver call (None: 300); small values inject faults."""
     solver_options: dict = None

@@ -180,7 +180,7 @@ class RealTimeIteration:
         # The SQP steps are composed here, not inside one MX Function: calling the
         # HPIPM conic from an MX graph segfaults in CasADi 3.8.2 (its direct and
         # buffered evaluations work).
-        from mpcc.mpc import _Buffered  # noqa: PLC0415 -- the buffer helper of the MPC module
+        from .._casadi import Buffered as _Buffered  # noqa: PLC0415
 
         self._lbx = np.maximum(o.lbx, -big)
         self._ubx = np.minimum(o.ubx, big)
@@ -227,7 +227,7 @@ class RealTimeIteration:
         o, m = mpc.ocp, mpc.model
         w0 = z[o.idx_w[0].tolist()]
         rb = o.xbar(w0)[2]
-        r = p[m.nx:m.nx + m.p]
+        r = p[m.nx:m.nx + m.n_pos]  # p = [x0, r, extra parameters...]
         d = rb - r
         eps = mpc.norm_epsilon
         exact = mpc.target_weight * (ca.sqrt(ca.sumsqr(d) + eps ** 2) - eps)
@@ -294,8 +294,8 @@ class RealTimeIteration:
         mpc = self.mpc
         x0, reference = mpc._validate(x0, reference)
         if warm_start is None:
-            # the NLP backend's full solve (TrackingMPC routes backend="rti" here)
-            return getattr(mpc, "_solve_nlp", mpc.solve)(x0, reference)
+            # the NLP backend's full solve (TrackingMPC.solve without a warm start)
+            return mpc.solve(x0, reference)
         t0 = time.perf_counter()
         p = np.concatenate([x0, reference])
         z = self._sqp(self._guess(x0, warm_start), p)

@@ -1,0 +1,123 @@
+"""The real-time iteration backend (issue 12): fixed SQP steps on HPIPM, safe by rollout.
+
+Tested against mathematics: the rollout is the model's own trajectory (bit for
+bit), a KKT point of (4) is a fixed point of the SQP step, a plan whose rollout
+breaks a constraint is never applied (the shifted previous plan is), and in
+closed loop every applied state and input meets its constraints exactly.
+"""
+
+import numpy as np
+import pytest
+
+import mpcc
+from mpcc.experiments.paper import PAPER_MPC_OPTIONS, paper_setup
+
+N = 20
+
+
+@pytest.fixture(scope="module")
+def setup():
+    return paper_setup(horizon=N)
+
+
+@pytest.fixture(scope="module")
+def mpc(setup):
+    model = setup.model.with_region(setup.region)
+    return mpcc.TrackingMPC(model, horizon=N, backend="rti", **PAPER_MPC_OPTIONS)
+
+
+@pytest.fixture(scope="module")
+def solved(setup, mpc):
+    x0 = np.asarray(setup.x0[1], float)
+    ref = np.array([0.25, 0.75])
+    sol = mpc.solve(x0, ref)  # cold: the NLP backend
+    return x0, ref, sol
+
+
+def test_cold_start_is_the_nlp_solve(mpc, solved):
+    _, _, sol = solved
+    assert sol.success and not sol.status.startswith("rti")
+    assert mpc._nlp_backend in ("fatrop", "ipopt")
+
+
+def test_rollout_is_the_model_trajectory_bit_for_bit(mpc, solved):
+    x0, _, sol = solved
+    rng = np.random.default_rng(1)
+    us = sol.u_pred + 0.05 * rng.standard_normal(sol.u_pred.shape)
+    (tail,) = mpc._rti._rollout(x0, us.ravel())
+    xs = np.vstack([x0, tail.reshape(-1, mpc.model.nx)])
+    np.testing.assert_array_equal(xs, mpc.model.simulate(x0, us))
+
+
+def test_a_kkt_point_is_a_fixed_point_of_the_sqp_step(mpc, solved):
+    x0, ref, sol = solved
+    o = mpc.ocp
+    z = np.zeros(o.nlp["x"].numel())
+    z[o.idx_x], z[o.idx_u], z[o.idx_w] = sol.x_pred, sol.u_pred, sol.w
+    p = np.concatenate([x0, ref])
+    step = mpc._rti._sqp(z, p) - z
+    # the NLP solver's tolerance (1e-8) and the back-off margin (1e-7), not the size of a step
+    assert np.abs(step).max() < 1e-4, np.abs(step).max()
+
+
+def test_warm_solves_take_the_fixed_sqp_steps(setup, mpc, solved):
+    x0, ref, sol = solved
+    x1 = mpc.model.step(x0, sol.u0)
+    nxt = mpc.solve(x1, ref, warm_start=sol)
+    assert nxt.status.startswith("rti: 2 SQP step(s)"), nxt.status
+    assert nxt.iterations == 2 and nxt.success and not nxt.fallback
+    # the returned plan is the exact rollout of its inputs from x1
+    np.testing.assert_array_equal(nxt.x_pred, mpc.model.simulate(x1, nxt.u_pred))
+    assert mpc.model.state_violation(nxt.x_pred[1:-1]).max() == 0.0
+
+
+def test_a_plan_that_breaks_a_constraint_is_not_applied(mpc, solved, monkeypatch):
+    x0, ref, sol = solved
+    x1 = mpc.model.step(x0, sol.u0)
+    o = mpc.ocp
+
+    def reckless(z, p):
+        z = z.copy()
+        z[o.idx_u[:, 0]] = 1.0  # full speed ahead for the whole horizon: out of the unit square
+        return z
+
+    monkeypatch.setattr(mpc._rti, "_sqp", reckless)
+    nxt = mpc.solve(x1, ref, warm_start=sol)
+    assert nxt.fallback and not nxt.success
+    assert "rejected: rollout violates a state/input constraint" in nxt.status
+    np.testing.assert_array_equal(nxt.u_pred[:-1], sol.u_pred[1:])   # the shifted previous plan
+    assert mpc.model.state_violation(nxt.x_pred).max() == 0.0
+
+
+def test_closed_loop_reaches_the_paper_optimum_safely(setup):
+    res = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=100, horizon=N,
+                             backend="rti", progress=False, **PAPER_MPC_OPTIONS)
+    m = setup.model.with_region(setup.region)
+    assert m.state_violation(res.states).max() == 0.0
+    assert m.input_violation(res.inputs).max() == 0.0
+    for k in range(res.iterations):
+        for i in range(res.n_robots):
+            np.testing.assert_array_equal(res.states[k + 1, i], m.step(res.states[k, i], res.inputs[k, i]))
+    # measured 1.0019 x 1/24 (what the real-time iteration gives up: see mpcc.control.rti)
+    assert res.costs[-1] <= 1.005 * setup.optimal_cost
+
+
+def test_workers_carry_the_sqp_iterate(setup):
+    kw = dict(iterations=4, horizon=10, backend="rti", progress=False, **PAPER_MPC_OPTIONS)
+    ser = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, **kw)
+    par = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, workers=2, **kw)
+    np.testing.assert_array_equal(par.states, ser.states)
+    np.testing.assert_array_equal(par.planned_inputs, ser.planned_inputs)
+
+
+def test_rti_arguments_are_checked(mpc):
+    from mpcc.control.rti import RealTimeIteration
+
+    with pytest.raises(ValueError, match="sqp_steps"):
+        RealTimeIteration(mpc, sqp_steps=0)
+    with pytest.raises(ValueError, match="damping"):
+        RealTimeIteration(mpc, damping=-1.0)
+    with pytest.raises(ValueError, match="terminal_tol"):
+        RealTimeIteration(mpc, terminal_tol=0.0)
+    with pytest.raises(ValueError, match="QP solver"):
+        RealTimeIteration(mpc, qp_solver="nonexistent")
