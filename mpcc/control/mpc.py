@@ -138,7 +138,10 @@ class TrackingMPC:
                                     f"got {type(options).__name__}")
         if overrides:
             options = options.replace(**overrides)
-        if options.backend not in available_backends():
+        if options.backend == "rti":  # not an NLP solver: not in available_backends()
+            if not ca.has_conic("hpipm"):
+                raise ValueError("backend 'rti' needs CasADi's HPIPM plugin, absent from this build")
+        elif options.backend not in available_backends():
             raise ValueError(f"backend {options.backend!r} is not available in this CasADi build")
         nx, nu = model.nx, model.nu
         Q = options.Q
@@ -601,14 +604,12 @@ def closed_loop(mpc, x0, reference, steps):
 
 
 def available_backends():
-    """The MPC backends this CasADi build can construct, fastest first.
+    """The NLP backends this CasADi build can construct, fastest first (``"rti"``, a
+    real-time approximation, is not among them: it does not reach their end).
 
     Returns
     -------
     list of str
     """
     order = ("fatrop", "ipopt")
-    out = [b for b in order if b in BACKENDS and ca.has_nlpsol(b)]
-    if "rti" in BACKENDS and ca.has_conic("hpipm"):
-        out.append("rti")  # fast, but not the same end as the NLP solvers (mpcc.control.rti)
-    return out
+    return [b for b in order if b in BACKENDS and ca.has_nlpsol(b)]
