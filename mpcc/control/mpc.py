@@ -172,7 +172,14 @@ class TrackingMPC:
         # solve, is built on the first failure: most fatrop runs never need it, and
         # building it is a third of the start-up of a short run.
         self._solvers, self._buffers = {}, {}
-        self._buffer(self._nlp_backend)
+        self._nlp_name = self.backend
+        if self.backend == "rti":  # cold starts: fatrop where it builds for this problem, else IPOPT
+            self._nlp_name = "fatrop" if ca.has_nlpsol("fatrop") else "ipopt"
+            try:
+                self._buffer(self._nlp_name)
+            except ValueError:
+                self._nlp_name = "ipopt"
+        self._buffer(self._nlp_name)
         self._steady_eval = Buffered(self.ocp.xbar)
         self._step_eval = Buffered(model.function)
         self._rti = None
@@ -184,10 +191,8 @@ class TrackingMPC:
 
     @property
     def _nlp_backend(self):
-        """The NLP solver of the full solves (for ``"rti"``: fatrop, else IPOPT)."""
-        if self.backend != "rti":
-            return self.backend
-        return "fatrop" if ca.has_nlpsol("fatrop") else "ipopt"
+        """The NLP solver of the full solves (for ``"rti"``: fatrop where it builds, else IPOPT)."""
+        return self._nlp_name
 
     # the options, read through (one place holds them)
     horizon = property(lambda self: self.options.horizon, doc="int: the horizon N.")
