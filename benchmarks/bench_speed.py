@@ -28,9 +28,9 @@ the machine is small (2 cores) and shared, so medians and ratios are what count.
 * ``tails``: solve times right after a reference update in the paper
   reproduction (p95, max) -- reported, see the note in the output.
 
-``MPCC_FAST=1`` (or ``--quick``): a smoke test of a few seconds (M = 4, 25, 2-3
-iterations, 30 hexagon iterations), figures not comparable with the targets,
-every ``met`` false.
+``MPCC_FAST=1`` (or ``--quick``): a smoke test (M = 4, 9, 3 iterations; 3 hexagon
+iterations; a 10-iteration reproduction), figures not comparable with the
+targets, every ``met`` false.
 """
 
 from __future__ import annotations
@@ -45,7 +45,7 @@ import time
 import numpy as np
 
 import mpcc
-from mpcc.paper import PAPER_MPC_OPTIONS
+from mpcc.experiments.paper import PAPER_MPC_OPTIONS, paper_setup
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 if HERE not in sys.path:
@@ -86,13 +86,11 @@ def _fleet_options():
 
 
 def _has_rti():
-    try:
-        from mpcc.control import rti  # noqa: F401
-    except ImportError:
-        return False
-    from mpcc.control.mpc import BACKENDS
+    import casadi
 
-    return "rti" in BACKENDS
+    from mpcc.control.options import BACKENDS
+
+    return "rti" in BACKENDS and casadi.has_conic("hpipm")
 
 
 def run_fleet(M, backend, workers, iterations, seed=0):
@@ -184,6 +182,83 @@ def hexagon(iterations=300):
     return out
 
 
+def _grid_distance(positions, grid):
+    d = np.linalg.norm(positions[:, None, :] - grid[None, :, :], axis=2)
+    return float(d.min(axis=1).max())
+
+
+def reproduction(repeats=3, iterations=100):
+    """The paper's problem with each backend, interleaved: wall, per-solve times, end.
+
+    For ``rti`` also what it gives up, measured: the closed loop's end (H(100) /
+    optimum, max distance to the 2 x 2 grid), fallbacks, and, every 5th iteration,
+    the cost of its plan over the cost of an exact (cold) solve of the very same
+    problem (state, reference) by fatrop, else IPOPT (a cold solve can land in
+    another local optimum, so ratios below 1 occur), and the distance of the plan's
+    final position from its artificial reference (the terminal constraint, which
+    the real-time iteration meets only to first order).
+    """
+    from mpcc.control.mpc import available_backends
+
+    setup = paper_setup()
+    grid = np.asarray(setup.optimal_positions, float)
+    backends = [b for b in ("ipopt", "fatrop") if b in available_backends()]
+    if _has_rti():
+        backends.append("rti")
+    walls = {b: [] for b in backends}
+    last = {}
+    for rep in range(repeats):
+        for b in (backends if rep % 2 == 0 else backends[::-1]):
+            t0 = time.perf_counter()
+            res = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=iterations,
+                                     horizon=20, backend=b, progress=False, **copy.deepcopy(PAPER_MPC_OPTIONS))
+            walls[b].append(time.perf_counter() - t0)
+            last[b] = res
+    out = {"iterations": iterations, "repeats": repeats}
+    for b in backends:
+        res = last[b]
+        out[b] = {"wall_s": _stats(walls[b]), "solve_ms": _stats(res.solve_times[1:].ravel(), 1e3),
+                  "final_cost_over_optimum": float(res.costs[-1] / setup.optimal_cost),
+                  "max_distance_to_grid": _grid_distance(res.positions[-1], grid),
+                  "fallbacks": int(res.fallback.sum()), "failures": int((~res.success).sum())}
+    for b in backends:
+        out[b]["wall_ratio_to_ipopt"] = out[b]["wall_s"]["median"] / out["ipopt"]["wall_s"]["median"]
+    if "rti" in backends:
+        res = last["rti"]
+        exact_backend = "fatrop" if "fatrop" in backends else "ipopt"
+        model = setup.model.with_region(setup.region)
+        exact = mpcc.TrackingMPC(model, horizon=20, backend=exact_backend, **copy.deepcopy(PAPER_MPC_OPTIONS))
+        ratios, terminal = [], []
+        for k in range(1, res.iterations, 5):
+            for i in range(res.n_robots):
+                if res.fallback[k, i]:
+                    continue
+                sol = exact.solve(res.states[k, i], res.references[k, i])  # the same problem, exactly
+                rti_cost = float(exact._cost_fn(*_plan_z(exact, res, k, i)))
+                ratios.append(rti_cost / max(sol.cost, 1e-12))
+                terminal.append(float(np.linalg.norm(res.predictions[k, i, -1, :2]
+                                                     - res.artificial_references[k, i])))
+        out["rti"]["plan_cost_over_exact"] = _stats(ratios)
+        out["rti"]["terminal_position_residual"] = _stats(terminal)
+        out["rti"]["exact_backend"] = exact_backend
+    return out
+
+
+def _plan_z(mpc, res, k, i):
+    """(z, p) of the plan the run recorded for robot i at iteration k (for its cost)."""
+    o = mpc.ocp
+    z = np.zeros(o.nlp["x"].numel())
+    z[o.idx_x] = res.predictions[k, i]
+    z[o.idx_u] = res.planned_inputs[k, i]
+    rb = res.artificial_references[k, i]
+    w = np.concatenate([rb, np.zeros(o.nw - rb.size)])
+    # the steady-state parameters s (heading, steering) are not recorded: take them from
+    # the plan's last state, where x_N = x_bar(w) holds to first order
+    w[rb.size:] = res.predictions[k, i, -1][rb.size:rb.size + o.nw - rb.size]
+    z[o.idx_w] = w
+    return z, np.concatenate([res.states[k, i], res.references[k, i]])
+
+
 def run(quick=None):
     """Issue-12 figures and targets (see the module docstring)."""
     quick = os.environ.get("MPCC_FAST") == "1" if quick is None else bool(quick)
@@ -192,16 +267,33 @@ def run(quick=None):
            "note": "2-core machine shared with other agents: compare ratios measured in this run"}
     t0 = time.perf_counter()
     if quick:
-        out["fleets"] = fleets(sizes=(4, 25), iterations=3)
-        out["hexagon"] = hexagon(iterations=30)
+        out["reproduction"] = reproduction(repeats=1, iterations=10)
+        out["fleets"] = fleets(sizes=(4, 9), iterations=3)
+        out["hexagon"] = hexagon(iterations=3)
     else:
+        out["reproduction"] = reproduction(repeats=3, iterations=100)
         out["fleets"] = fleets(sizes=SIZES, iterations=6)
         out["hexagon"] = hexagon(iterations=300)
     out["wall_time_s"] = time.perf_counter() - t0
-    fl, hx = out["fleets"], out["hexagon"]
+    fl, hx, rep = out["fleets"], out["hexagon"], out["reproduction"]
     cores = fl["cores"]
     big = fl["sizes"].get("100")
     targets = {}
+    default = "fatrop" if "fatrop" in rep else "ipopt"
+    targets["12_reproduction_default_ratio"] = {
+        "measured": rep[default]["wall_ratio_to_ipopt"], "target": 0.25, "backend": default,
+        "median_s": rep[default]["wall_s"]["median"], "baseline": "ipopt, same run",
+        "baseline_median_s": rep["ipopt"]["wall_s"]["median"],
+        "met": (not quick) and rep[default]["wall_ratio_to_ipopt"] <= 0.25}
+    if "rti" in rep:
+        r = rep["rti"]
+        targets["12_rti_paper"] = {
+            "solve_median_ms": r["solve_ms"]["median"], "solve_p95_ms": r["solve_ms"]["p95"],
+            "target_solve_ms": 0.3, "final_cost_over_optimum": r["final_cost_over_optimum"],
+            "target_cost": 1.002, "max_distance_to_grid": r["max_distance_to_grid"], "target_grid": 0.01,
+            "baseline": f"{default} solve median {rep[default]['solve_ms']['median']:.3f} ms, same run",
+            "met": (not quick) and r["solve_ms"]["median"] <= 0.3 and r["final_cost_over_optimum"] <= 1.002
+                   and r["max_distance_to_grid"] <= 0.01}
     if big is not None:
         targets["12_fleet100_ratio_to_ipopt"] = {
             "measured": big[f"fatrop/{cores}"]["ratio_to_ipopt"], "target": TARGETS["fleet100_ratio_to_ipopt"],
