@@ -119,7 +119,7 @@ def fleets(sizes=SIZES, iterations=6, repeats=1):
         samples = {m: [] for m in out["modes"]}
         extra = {m: {"events": [], "failures": 0, "fallbacks": 0} for m in out["modes"]}
         ends = {}
-        its = iterations if M <= 100 else max(3, iterations // 2)
+        its = iterations if M <= 100 else 3
         for rep in range(repeats):
             order = modes if rep % 2 == 0 else modes[::-1]
             for backend, workers in order:
@@ -271,8 +271,8 @@ def run(quick=None):
         out["fleets"] = fleets(sizes=(4, 9), iterations=3)
         out["hexagon"] = hexagon(iterations=3)
     else:
-        out["reproduction"] = reproduction(repeats=3, iterations=100)
-        out["fleets"] = fleets(sizes=SIZES, iterations=6)
+        out["reproduction"] = reproduction(repeats=2, iterations=100)
+        out["fleets"] = fleets(sizes=SIZES, iterations=4)
         out["hexagon"] = hexagon(iterations=300)
     out["wall_time_s"] = time.perf_counter() - t0
     fl, hx, rep = out["fleets"], out["hexagon"], out["reproduction"]

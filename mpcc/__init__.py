@@ -48,6 +48,7 @@ _EXPORTS = {
     "ClosedLoop": "control.mpc",
     "closed_loop": "control.mpc",
     "available_backends": "control.mpc",
+    "RealTimeIteration": "control.rti",
     "terminal_ingredients": "control.terminal",
     "TerminalIngredients": "control.terminal",
     "NotStabilizableError": "control.terminal",
@@ -60,6 +61,7 @@ _EXPORTS = {
     "simulate_mpcc": "fleet.simulate",
     "FleetResult": "fleet.result",
     "reference_gate": "fleet.gate",
+    "WorkerPool": "fleet.workers",
     # Section 6
     "reproduce_paper": "experiments.paper",
     "paper_setup": "experiments.paper",

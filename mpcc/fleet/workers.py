@@ -3,22 +3,25 @@
 A :class:`WorkerPool` runs the robots' tracking-MPC solves (lines 4-5 of
 Algorithm 1) in separate Python processes.  Each worker builds its own
 :class:`mpcc.TrackingMPC` objects once, from plain data (the pickled
-:class:`mpcc.Model` and the controller's keyword options), and then receives
+:class:`mpcc.Model` and the controller's :class:`mpcc.MPCOptions`), and then receives
 one message per iteration: for each of its robots the state, the reference and
-the warm start (the previous :class:`mpcc.MPCSolution`, plain arrays).  It
-answers with one solution per robot as soon as that robot is solved.
+the warm start (a marker when the worker still holds the solution it sent last,
+else the previous :class:`mpcc.MPCSolution` as plain arrays).  It answers with
+one message holding every robot's solution.
 
 Why processes and not threads: a solver call holds the GIL, and fatrop 1.1.8
 can fail to *return* from a solve (see the backend notes of
 :class:`mpcc.TrackingMPC`); nothing inside the process can stop such a call.
-A worker process can be killed.  A worker that has not answered within
-``time_limit`` seconds of its last answer (or of the message) is killed and
-restarted; the robots it had not answered for apply their fallback plan
-(exactly :meth:`TrackingMPC.solve`'s fallback: the shifted previous plan
-closed with the terminal law, or the hold input), their status starts with
-``"timeout"`` and the event is recorded (:attr:`WorkerPool.events`).  So no
-run can hang, and a run without such an event is bit for bit the serial run
-(the workers solve the same problems from the same bits; tested).
+A worker process can be killed.  Each worker writes a heartbeat (the robot it
+is solving and when that solve began) to a small memory-mapped file, which the
+parent reads without any message (a hung solve cannot send one): a worker
+whose current solve has run for ``time_limit`` seconds is killed and restarted;
+every robot of that worker applies its fallback plan for that iteration (exactly
+:meth:`TrackingMPC.solve`'s fallback: the shifted previous plan closed with the
+terminal law, or the hold input), their status starts with ``"timeout"`` and the
+event is recorded (:attr:`WorkerPool.events`).  So no run can hang, and a run
+without such an event is bit for bit the serial run (the workers solve the same
+problems from the same bits; tested).
 
 Workers are started with :class:`subprocess.Popen` (``python -c`` importing
 this module) and talk over two pipes wrapped as
@@ -32,8 +35,8 @@ from __future__ import annotations
 import dataclasses
 import os
 import pickle
-import subprocess
 import shutil
+import subprocess
 import sys
 import tempfile
 import time
