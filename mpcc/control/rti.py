@@ -27,8 +27,32 @@ rollout, so predictions are exact model trajectories.
 A solve without a warm start (the first one of a robot) is a full solve of the
 TrackingMPC's NLP backend.
 
-What it gives up is measured by ``benchmarks/bench_rti.py`` (optimality of
-each plan, the closed loop's end state): see that script's docstring.
+What it gives up, measured (``benchmarks/bench_speed.py``, ``reproduction``;
+paper's problem, N = 20, defaults: 2 SQP steps, damping 10; 2-core machine
+shared with other jobs, load ~9, 2026-12-15):
+
+* **The terminal constraint's guarantee.**  x_N = x_bar holds only to first
+  order: the rolled-out plans end a median 1e-3 (p95 0.021, max 0.066) from
+  their artificial reference.  Checking it (``terminal_tol``) rejects most steps
+  after a reference update: with 1e-2 the fleet stalls at 1.35 x the optimal H.
+  Recursive feasibility, and with it the proof of Proposition 1's premises, is
+  therefore not inherited from the exact MPC; every applied state and input
+  still meets its constraints exactly (checked on the rollout, and tested).
+* **Optimality of each plan.**  The plan's cost (5) is a median 19 x (p95 144 x)
+  the cost of an exact solve of the same problem: the plan lags the optimum
+  after every reference move, because Gauss-Newton SQP converges slowly here
+  (the heading gain Ts/L = 20 makes the dropped constraint curvature dominate;
+  from the exact optimum the step is a fixed point to 1e-6, but a perturbed
+  iterate is not pulled back within 100 steps).
+* **The end of the closed loop.**  H(100) = 1.0019 x 1/24 (target 1.002: met)
+  but the robots are up to 0.0165 from their grid centres (target 0.01: missed);
+  fatrop and IPOPT reach 1.000005 x and 0.0009.  One SQP step per iteration:
+  1.085 x and 0.128.  On the general case (irregular hexagon, Gaussian mixture,
+  300 iterations) the fleet stalls far from Lloyd's (H 1.42 x), so RTI is not a
+  default anywhere.
+* **Speed.**  A warm solve is 0.46 ms median (fatrop 0.57 ms, IPOPT 12.7 ms in
+  the same loaded run): each HPIPM QP costs ~0.2-0.3 ms through CasADi's conic
+  interface, so the 0.3 ms goal is missed with 2 steps.
 """
 
 from __future__ import annotations
