@@ -119,5 +119,22 @@ def test_rti_arguments_are_checked(mpc):
         RealTimeIteration(mpc, damping=-1.0)
     with pytest.raises(ValueError, match="terminal_tol"):
         RealTimeIteration(mpc, terminal_tol=0.0)
+    with pytest.raises(ValueError, match="step_tol"):
+        RealTimeIteration(mpc, step_tol=0.0)
     with pytest.raises(ValueError, match="QP solver"):
         RealTimeIteration(mpc, qp_solver="nonexistent")
+
+
+def test_exact_fallback_reaches_the_exact_end(setup):
+    opts = {**PAPER_MPC_OPTIONS,
+            "solver_options": {**PAPER_MPC_OPTIONS["solver_options"], "rti.exact_fallback": True,
+                               "rti.step_tol": 1e-4}}
+    res = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=100, horizon=N,
+                             backend="rti", progress=False, **opts)
+    grid = np.asarray(setup.optimal_positions)
+    d = np.linalg.norm(res.positions[-1][:, None] - grid[None], axis=2).min(axis=1)
+    assert d.max() <= 0.01 and res.costs[-1] <= 1.0001 * setup.optimal_cost
+    statuses = res.statuses.ravel()
+    accepted = sum(s.startswith("rti") and "exact" not in s for s in statuses)
+    assert 0 < accepted < statuses.size  # both kinds of solve happened
+    assert setup.model.with_region(setup.region).state_violation(res.states).max() == 0.0

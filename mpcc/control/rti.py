@@ -111,6 +111,18 @@ class RealTimeIteration:
         the fleet stalls (H(100) 1.35 x the optimum), so the default gives up
         the terminal constraint's guarantee (recursive feasibility) and keeps
         only its first-order (linearised) version; see the module notes.
+    exact_fallback : bool
+        When a step is rejected, solve the NLP exactly (the TrackingMPC's NLP
+        backend, warm-started from the previous plan) instead of applying the
+        shifted previous plan (default False).
+    step_tol : float
+        Reject a step whose last SQP step moved the iterate by more than this (max
+        norm; default ``inf``: never).  With ``exact_fallback=True`` and
+        ``step_tol=1e-4`` the paper's closed loop reaches the exact backends' end
+        (H(100) = 1.000002 / 24, grid distance 0.0006; 293 of 400 solves were
+        real-time steps) but took as long as fatrop alone (solver time 0.75-1.26 s
+        against 0.92-0.95 s in one loaded run): the exact solves after a reference
+        move, warm-started from a real-time plan, cost what the saved ones did.
     qp_solver : str
         CasADi conic plugin (default ``"hpipm"``; ``"qrqp"`` is a slower,
         structure-blind alternative).
@@ -118,8 +130,8 @@ class RealTimeIteration:
         Options of the QP plugin (default for HPIPM: ``mode = "speed_abs"``).
     """
 
-    def __init__(self, mpc, sqp_steps=2, damping=10.0, terminal_tol=np.inf, qp_solver="hpipm",
-                 qp_options=None):
+    def __init__(self, mpc, sqp_steps=2, damping=10.0, terminal_tol=np.inf, exact_fallback=False,
+                 step_tol=np.inf, qp_solver="hpipm", qp_options=None):
         if isinstance(sqp_steps, bool) or not isinstance(sqp_steps, (int, np.integer)) or sqp_steps < 1:
             raise ValueError(f"sqp_steps must be a positive integer, got {sqp_steps!r}")
         damping = float(damping)
@@ -131,6 +143,11 @@ class RealTimeIteration:
         if not terminal_tol > 0:
             raise ValueError(f"terminal_tol must be positive, got {terminal_tol}")
         self.terminal_tol = terminal_tol
+        self.exact_fallback = bool(exact_fallback)
+        step_tol = float(step_tol)
+        if not step_tol > 0:
+            raise ValueError(f"step_tol must be positive, got {step_tol}")
+        self.step_tol = step_tol
         self.keep_iterate = True
         self.mpc = mpc
         self.sqp_steps = int(sqp_steps)
@@ -232,6 +249,7 @@ class RealTimeIteration:
                     "lbx": lbx, "ubx": ubx}
             (dz, *_) = self._qp(*[args.get(k, 0.0) for k in self._qp_names])
             z += dz
+        self._last_step = float(np.max(np.abs(dz))) if self.sqp_steps else 0.0
         return z
 
     def _gauss_newton_cost(self, f, z, p):
@@ -324,8 +342,21 @@ class RealTimeIteration:
         p = np.concatenate([x0, reference])
         z = self._sqp(self._guess(x0, warm_start), p)
         zr, cost, problem = self._verify(z, x0, p)
+        if problem is None and self._last_step > self.step_tol:
+            problem = f"SQP step {self._last_step:.2g} > step_tol"
         elapsed = time.perf_counter() - t0
         word = f"rti: {self.sqp_steps} SQP step(s)"
+        if problem is not None and self.exact_fallback:
+            # an exact solve of the NLP backend instead of the shifted plan
+            rti, mpc._rti = mpc._rti, None
+            try:
+                sol = mpc.solve(x0, reference, warm_start=warm_start)
+            finally:
+                mpc._rti = rti
+            sol.status = f"{word} -> rejected: {problem}; exact: {sol.status}"
+            sol.solve_time += elapsed
+            sol.iterations += self.sqp_steps
+            return sol
         if problem is not None:
             sol = mpc._fallback(x0, reference, warm_start, f"{word} -> rejected: {problem}",
                                 elapsed, self.sqp_steps)
