@@ -152,10 +152,10 @@ def fleets(sizes=SIZES, iterations=6, repeats=1):
     return out
 
 
-def hexagon(iterations=300):
+def hexagon(iterations=300, lloyd_iterations=2000):
     """Today's default path against the new one on the hexagon case; ends against Lloyd's."""
     model, x0, region, density = hexagon_case()
-    lloyd = mpcc.lloyd(x0[:, :2], region, density, iterations=2000, tol=1e-13)
+    lloyd = mpcc.lloyd(x0[:, :2], region, density, iterations=lloyd_iterations, tol=1e-13)
     h_star = float(lloyd.costs[-1])
     out = {"iterations": iterations, "lloyd_cost": h_star}
     runs = {"today": {"backend": "ipopt"},  # today's default: TrackingMPC's backend and options
@@ -268,8 +268,8 @@ def run(quick=None):
     t0 = time.perf_counter()
     if quick:
         out["reproduction"] = reproduction(repeats=1, iterations=10)
-        out["fleets"] = fleets(sizes=(4, 9), iterations=3)
-        out["hexagon"] = hexagon(iterations=3)
+        out["fleets"] = fleets(sizes=(4, 9), iterations=2)
+        out["hexagon"] = hexagon(iterations=2, lloyd_iterations=20)
     else:
         out["reproduction"] = reproduction(repeats=2, iterations=100)
         out["fleets"] = fleets(sizes=SIZES, iterations=4)

@@ -17,16 +17,20 @@ from .models import (
 )
 from .mpc import ClosedLoop, MPCSolution, TrackingMPC, available_backends, closed_loop
 from .options import MPCOptions
-from .terminal import (
-                       NotStabilizableError,
-                       TerminalCertificate,
-                       TerminalIngredients,
-                       closed_loop_trajectories,
-                       linearise,
-                       remainder_bounds,
-                       terminal_ingredients,
-                       verify_terminal_set,
-)
+# Lemma 4 and Algorithm 2 import cvxpy and scipy.stats (about 2.5 s): loaded on first
+# use, so that a TrackingMPC (e.g. in a worker process) does not pay for them.
+_TERMINAL = ("NotStabilizableError", "TerminalCertificate", "TerminalIngredients",
+             "closed_loop_trajectories", "linearise", "remainder_bounds", "terminal_ingredients",
+             "verify_terminal_set")
+
+
+def __getattr__(name):
+    if name in _TERMINAL:
+        from . import terminal
+
+        return getattr(terminal, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["Bicycle", "ClosedLoop", "DragDoubleIntegrator", "MPCOptions", "MPCSolution", "Model",
            "NotStabilizableError", "TerminalCertificate", "TerminalIngredients", "TrackingMPC", "Unicycle",
