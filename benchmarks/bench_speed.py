@@ -51,7 +51,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 if HERE not in sys.path:
     sys.path.insert(0, HERE)
 
-from hexagon_case import hexagon_case  # noqa: E402
+from hexagon_case import hexagon_case
 
 SIZES = (4, 25, 100, 400)
 TARGETS = {"fleet100_ratio_to_ipopt": 0.2, "worker_speedup": 1.7, "hexagon_ratio": 0.2,

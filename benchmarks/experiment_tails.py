@@ -10,8 +10,15 @@ predicted positions along a ramp (k/N) d, ``d`` drops the shifted multipliers.
 Printed: solve time and solver iterations (median, p95, max) of both.  Solver
 iterations are the figure to read on a loaded machine.
 """
-import sys, time, copy, numpy as np, mpcc, mpcc.mpc as mm
-from mpcc.paper import PAPER_MPC_OPTIONS, paper_setup
+import copy
+import sys
+
+import numpy as np
+
+import mpcc
+import mpcc.control.mpc as mm
+from mpcc.experiments.paper import PAPER_MPC_OPTIONS, paper_setup
+
 backend = sys.argv[1]
 s = paper_setup()
 res = mpcc.reproduce_paper(iterations=100, backend=backend, progress=False)
@@ -38,7 +45,7 @@ def moved(self, x0, warm_start, reference=None):
         return z, lam_g, lam_x
     V = sys.argv[2]
     if "w" in V:
-        z[o.idx_w] = z[o.idx_w] + np.concatenate([d, np.zeros(o.nw - mdl.p)])[None, :]
+        z[o.idx_w] = z[o.idx_w] + np.concatenate([d, np.zeros(o.nw - mdl.n_pos)])[None, :]
     if "x" in V:
         z[o.idx_x] = z[o.idx_x] + (np.arange(N + 1) / N)[:, None] * (d @ mdl.C)[None, :]
     if "d" in V:

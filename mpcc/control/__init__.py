@@ -17,6 +17,7 @@ from .models import (
 )
 from .mpc import ClosedLoop, MPCSolution, TrackingMPC, available_backends, closed_loop
 from .options import MPCOptions
+
 # Lemma 4 and Algorithm 2 import cvxpy and scipy.stats (about 2.5 s): loaded on first
 # use, so that a TrackingMPC (e.g. in a worker process) does not pay for them.
 _TERMINAL = ("NotStabilizableError", "TerminalCertificate", "TerminalIngredients",

@@ -221,7 +221,7 @@ class RealTimeIteration:
         # The SQP steps are composed here, not inside one MX Function: calling the
         # HPIPM conic from an MX graph segfaults in CasADi 3.8.2 (its direct and
         # buffered evaluations work).
-        from .._casadi import Buffered as _Buffered  # noqa: PLC0415
+        from .._casadi import Buffered as _Buffered
 
         self._lbx = np.maximum(o.lbx, -big)
         self._ubx = np.minimum(o.ubx, big)
@@ -296,7 +296,7 @@ class RealTimeIteration:
 
     def _verify(self, z, x0, p):
         """Roll the plan's inputs out through the true model; (rolled-out z, cost, problem or None)."""
-        mpc, o, m = self.mpc, self.mpc.ocp, self.mpc.model
+        o, m = self.mpc.ocp, self.mpc.model
         us = z[o.idx_u]
         if not np.all(np.isfinite(z)):
             return z, np.inf, "non-finite QP step"
