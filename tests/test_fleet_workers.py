@@ -124,6 +124,8 @@ def test_worker_arguments_are_checked(setup):
         _run(setup, time_limit=1.0)
     with pytest.raises(ValueError, match="not both"):
         _run(setup, workers=2, parallel=2)
+    with pytest.raises(ValueError, match="safety_radius"):
+        _run(setup, workers=2, safety_radius=0.01)
     assert resolve_workers(None, 4) is None
     assert resolve_workers(8, 4) == 4
     assert 1 <= resolve_workers("auto", 4) <= 4

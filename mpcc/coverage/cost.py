@@ -189,7 +189,7 @@ def centroids(positions, region, density=None):
     density : None, UniformDensity or callable, optional
         Φ; None is Φ = 1, integrated exactly; a callable maps (K, 2) points to
         (K,) non-negative values and is integrated by triangle quadrature
-        (see :mod:`mpcc.coverage.density` for its accuracy).
+        (see the module ``mpcc.coverage.density`` for its accuracy).
 
     Returns
     -------

@@ -99,6 +99,13 @@ class FleetResult:
         return ConvexPolygon(self.region)
 
     # -- summary ------------------------------------------------------------
+    @property
+    def min_separation(self):
+        """(K+1,) ndarray: the minimum pairwise distance of the robots at every iterate (inf if M = 1)."""
+        from .safety import min_separations
+
+        return min_separations(self.positions)
+
     def summary(self) -> dict:
         """Headline figures of the run.
 
@@ -113,7 +120,10 @@ class FleetResult:
             (over every applied state and input, against the constraints of
             the robot's model with the region added), ``solve_time_median_ms``,
             ``solve_time_p95_ms``, ``solve_time_max_ms``, ``backend``,
-            ``horizon``, ``wall_time_s``.
+            ``horizon``, ``wall_time_s``, ``min_separation`` (over the run; None for one robot),
+            ``safety_radius`` (None when the run did not record one) and
+            ``separation_violations`` (iterates closer than 2 x safety_radius
+            by more than 1e-9; 0 without a radius).
         """
         K = self.iterations
         times_ms = 1e3 * self.solve_times.ravel()
@@ -143,29 +153,76 @@ class FleetResult:
             "backend": md.get("backend"),
             "horizon": md.get("horizon"),
             "wall_time_s": md.get("wall_time_s"),
+            "min_separation": float(self.min_separation.min()) if self.n_robots > 1 else None,
+            "safety_radius": md.get("safety_radius"),
+            "separation_violations": int(np.sum(self.min_separation
+                                                < 2 * (md.get("safety_radius") or 0.0) - 1e-9)),
         }
 
     # -- plots (the paper's figures) -----------------------------------------
     def plot_snapshots(self, iterations=(1, 10, 20, 100), axes=None, density=None):
-        """Figure 1: positions and Voronoi cells at the given iterates; see
-        :func:`mpcc.viz.fleet.plot_snapshots`."""
+        """Figure 1: positions and Voronoi cells at the given iterates; see :func:`mpcc.plot_snapshots`.
+
+        Parameters
+        ----------
+        iterations : sequence of int
+            Iterates k to draw, one panel each.
+        axes : array of matplotlib Axes, optional
+            At least one per iterate; None makes a new figure.
+        density : callable, optional
+            Φ drawn under the cells.
+
+        Returns
+        -------
+        ndarray of matplotlib Axes
+        """
         from ..viz.fleet import plot_snapshots
 
         return plot_snapshots(self, iterations, axes=axes, density=density)
 
     def plot_cost_history(self, ax=None):
-        """Figure 2: coverage cost H over the iterations with the reference updates; see
-        :func:`mpcc.plot_cost_history`."""
+        """Figure 2: coverage cost H over the iterations with the reference updates.
+
+        See :func:`mpcc.plot_cost_history`.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Where to draw; None makes a new figure.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
         from ..viz.fleet import plot_cost_history
 
         return plot_cost_history(self, ax=ax)
 
     def plot_trajectories(self, ax=None, density=None):
-        """Figure 3: trajectories, final cells and centroids; see
-        :func:`mpcc.viz.fleet.plot_trajectories`."""
+        """Figure 3: trajectories, final cells and centroids; see :func:`mpcc.plot_trajectories`.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+            Where to draw; None makes a new figure.
+        density : callable, optional
+            Φ drawn under the cells.
+
+        Returns
+        -------
+        matplotlib Axes
+        """
         from ..viz.fleet import plot_trajectories
 
         return plot_trajectories(self, ax=ax, density=density)
+
+    def animate(self, path=None, frames=None, density=None, **kwargs):
+        """Cells, robots, centroids and trails over the iterations (a notebook shows a player);
+        ``path`` ending in ``.gif`` or ``.mp4`` also writes a file.  See
+        :func:`mpcc.viz.animation.animate_fleet` for ``frames`` and the other options."""
+        from ..viz.animation import animate_fleet
+
+        return animate_fleet(self, path=path, frames=frames, density=density, **kwargs)
 
     # -- persistence ----------------------------------------------------------
     def _arrays(self) -> dict:
@@ -175,7 +232,7 @@ class FleetResult:
         """Write the result to ``path`` (``.npz``) atomically.
 
         The file is written to a temporary file in the same directory, flushed
-        to disk and moved over ``path`` with :func:`os.replace`, so a reader
+        to disk and moved over ``path`` with ``os.replace``, so a reader
         (or a crash) never sees a half-written file.
 
         Parameters
@@ -198,6 +255,17 @@ class FleetResult:
     @classmethod
     def load(cls, path, _with_extra=False):
         """Read a result written by :meth:`save`, validating it.
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+            A file written by :meth:`save`.
+        _with_extra : bool
+            Internal (checkpoints): return ``(result, extra)`` with the ``extra`` arrays.
+
+        Returns
+        -------
+        FleetResult
 
         Raises
         ------
@@ -301,7 +369,17 @@ class FleetResult:
             raise ValueError("metadata must be a dict")  # noqa: TRY004 -- a damaged file, not a caller error
 
     def truncated(self, iterations):
-        """The first ``iterations`` iterations of this run as a new result."""
+        """The first ``iterations`` iterations of this run as a new result.
+
+        Parameters
+        ----------
+        iterations : int
+            K' in ``[0, K]``.
+
+        Returns
+        -------
+        FleetResult
+        """
         K = int(iterations)
         if not 0 <= K <= self.iterations:
             raise ValueError(f"iterations must be in [0, {self.iterations}], got {iterations!r}")

@@ -499,8 +499,22 @@ class WorkerFleet:
         """list of dict: the pool's kills so far (:class:`WorkerEvent` as dicts)."""
         return [e.as_dict() for e in self.pool.events]
 
-    def act(self, references):
-        """Step every agent towards its reference; list of M (MPCSolution, x_next)."""
+    def act(self, references, cells=None):
+        """Step every agent towards its reference.
+
+        Parameters
+        ----------
+        references : (M, 2) ndarray
+        cells : None
+            Buffered cells are not supported in worker processes (``simulate_mpcc``
+            refuses ``safety_radius > 0`` with ``workers``).
+
+        Returns
+        -------
+        list of M (MPCSolution, x_next)
+        """
+        if cells is not None:
+            raise ValueError("worker processes do not take buffered cells (safety_radius > 0)")
         sols = self.pool.solve(self.k, [ag.x for ag in self.agents], references,
                                [ag.previous for ag in self.agents])
         self.k += 1
