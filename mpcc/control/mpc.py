@@ -177,7 +177,10 @@ class TrackingMPC:
         options = MPCOptions.coerce(options)
         if overrides:
             options = options.replace(**overrides)
-        if options.backend not in available_backends():
+        if options.backend == "rti":  # not an NLP solver: not in available_backends()
+            if not ca.has_conic("hpipm"):
+                raise ValueError("backend 'rti' needs CasADi's HPIPM plugin, absent from this build")
+        elif options.backend not in available_backends():
             raise ValueError(f"backend {options.backend!r} is not available in this CasADi build")
         nx, nu = model.nx, model.nu
         Q = options.Q
@@ -209,9 +212,27 @@ class TrackingMPC:
         # building it is a third of the start-up of a short run.
         self._solvers, self._buffers = {}, {}
         self.backend_fallback = None   # why the requested backend was replaced, if it was
-        self._buffer(self.backend)     # a backend that cannot take the problem switches to IPOPT
+        # the NLP solver of the full solves: the backend itself or, for "rti" (whose cold
+        # starts need one), fatrop where this CasADi build has it, else IPOPT
+        self._nlp_name = self.backend
+        if self.backend == "rti":
+            self._nlp_name = "fatrop" if ca.has_nlpsol("fatrop") else "ipopt"
+        self._buffer(self._nlp_name)   # a backend that cannot take the problem switches to IPOPT
+        if self.backend_fallback is not None:
+            self._nlp_name = "ipopt"
         self._steady_eval = Buffered(self.ocp.xbar)
         self._step_eval = Buffered(model.function)
+        self._rti = None
+        if self.backend == "rti":  # the real-time iteration; the NLP backend does cold starts
+            from .rti import RealTimeIteration
+
+            rti = {k[4:]: v for k, v in self.solver_options.items() if k.startswith("rti.")}
+            self._rti = RealTimeIteration(self, **rti)
+
+    @property
+    def _nlp_backend(self):
+        """The NLP solver of the full solves (for ``"rti"``: fatrop where it builds, else IPOPT)."""
+        return self._nlp_name
 
     # the options, read through (one place holds them)
     horizon = property(lambda self: self.options.horizon, doc="int: the horizon N.")
@@ -311,7 +332,8 @@ class TrackingMPC:
         self.backend_fallback = (f"backend {backend!r} cannot take this problem ({reason}); "
                                  f"solving with IPOPT instead")
         warnings.warn(self.backend_fallback, RuntimeWarning, stacklevel=5)
-        self.options = self.options.replace(backend="ipopt")
+        if self.options.backend != "rti":   # rti keeps its steps; only its cold starts move to IPOPT
+            self.options = self.options.replace(backend="ipopt")
         return self._make_solver("ipopt")
 
     # ------------------------------------------------------------------ solve
@@ -428,6 +450,8 @@ class TrackingMPC:
         if warm_start is not None and (warm_start.x_pred.shape != (self.horizon + 1, self.model.nx)
                                        or warm_start.w is None or warm_start.w.shape != (self.ocp.nw,)):
             raise ValueError("warm_start comes from a TrackingMPC with another model or horizon")
+        if self._rti is not None and warm_start is not None:
+            return self._rti.solve(x0, reference, warm_start)
         z0, lam_g, lam_x = self._initial_guess(x0, warm_start)
         p = np.concatenate([x0, reference, self._cell_parameters(cell)])
         best, statuses, total_time, total_iter = None, [], 0.0, 0
@@ -480,7 +504,8 @@ class TrackingMPC:
 
     def _attempt(self, z_init, lam_g, lam_x, p, x0, reference):
         """One solve, with IPOPT rescuing a failed fatrop solve; (solution or None, status, time, iters)."""
-        order = [self.backend] + (["ipopt"] if self.backend != "ipopt" else [])
+        first = self._nlp_backend
+        order = [first] + (["ipopt"] if first != "ipopt" else [])
         total_time, total_iter, words = 0.0, 0, []
         for name in order:
             buf = self._buffer(name)
@@ -506,7 +531,7 @@ class TrackingMPC:
                 word = "solver_error: " + str(exc).splitlines()[0]
             total_time += time.perf_counter() - t0
             total_iter += int(stats.get("iter_count", 0))
-            words.append(word if name == self.backend else f"{name}: {word}")
+            words.append(word if name == first else f"{name}: {word}")
             if crashed or not ok:
                 continue
             z, g = outs["x"].copy(), outs["g"].copy()
@@ -681,7 +706,8 @@ def closed_loop(mpc, x0, reference, steps):
 
 
 def available_backends():
-    """The MPC backends this CasADi build can construct, fastest first.
+    """The NLP backends this CasADi build can construct, fastest first (``"rti"``, a
+    real-time approximation, is not among them: it does not reach their end).
 
     Returns
     -------

@@ -64,6 +64,22 @@ class Agent:
 
             sol = self.controller.solve(x, reference, warm_start=self.previous, cell=cell[0])
             sol, _, _ = safe_step(self.controller, self.model, x, sol, *cell)
+        return self.apply(sol)
+
+    def apply(self, sol):
+        """Line 6: apply the first input of ``sol`` (solved here or in a worker process).
+
+        Parameters
+        ----------
+        sol : MPCSolution
+            The solution of (4) for this robot's current state.
+
+        Returns
+        -------
+        solution : MPCSolution
+        x_next : (nx,) ndarray
+        """
+        x = self.x
         u0 = np.asarray(sol.u0, dtype=float).reshape(-1)
         if not np.all(np.isfinite(u0)):
             raise RuntimeError(f"robot {self.index}: the MPC returned a non-finite input {u0} "

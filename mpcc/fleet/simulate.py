@@ -173,10 +173,10 @@ def _threads(parallel, M):
 
 def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None, backend=None, *,
                   mpc_options=None, robot_options=None, gate_tol=None, callback=None,
-                  record_predictions=True, optimal_cost=None, parallel=None, progress=True,
-                  checkpoint=None, checkpoint_every=10, seed=None, controller_factory=None,
-                  safety_radius=0.0, dt=None, reference_update=None, max_cell_rows=None,
-                  tol=None, settle_radius=0.0, **options):
+                  record_predictions=True, optimal_cost=None, parallel=None, workers=None,
+                  time_limit=None, progress=True, checkpoint=None, checkpoint_every=10, seed=None,
+                  controller_factory=None, safety_radius=0.0, dt=None, reference_update=None,
+                  max_cell_rows=None, tol=None, settle_radius=0.0, **options):
     """Run Algorithm 1 (model predictive coverage control) for a fleet.
 
     Parameters
@@ -227,6 +227,18 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         solver must not be called from two threads at once).  Results are bit
         for bit those of the serial run; the speed-up is small (solves hold the
         GIL part of the time).
+    workers : None, int or "auto", optional
+        Worker processes for the robots' solves (:mod:`mpcc.fleet.workers`): None
+        (default) solves in this process; an int, that many processes (at most M);
+        ``"auto"``, one per usable core.  Each worker builds its controllers once
+        and gets one message per iteration.  A worker whose solve does not return
+        within ``time_limit`` is killed and restarted; its robots apply their
+        fallback plan (status ``"timeout: ..."``, :attr:`FleetResult.timeouts`) and
+        the event is listed in ``metadata["worker_events"]``, so no run can hang.
+        A run without such an event is bit for bit the serial run.  Starting the
+        workers takes about a second (imports, solver builds).
+    time_limit : float, optional
+        Seconds one solve may take in a worker (default 10); only with ``workers``.
     progress : bool
         Show a tqdm progress bar.
     checkpoint : str or os.PathLike, optional
@@ -312,9 +324,23 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     safety_radius, cell_rows = _safety_options(safety_radius, max_cell_rows, setup)
     dt, reference_update = _time_options(density, setup.models, dt, reference_update)
     moving = _is_time_varying(density)
+    from .workers import DEFAULT_TIME_LIMIT, WorkerFleet, resolve_workers, worker_specs
+
+    n_workers = resolve_workers(workers, M)
+    if n_workers is not None and parallel is not None:
+        raise ValueError("pass either parallel (threads) or workers (processes), not both")
+    if n_workers is not None and (cell_rows or controller_factory is not None):
+        raise ValueError("workers= does not support safety_radius > 0 or controller_factory yet; "
+                         "run those in this process (workers=None)")
+    if time_limit is not None and n_workers is None:
+        raise ValueError("time_limit bounds the solves of worker processes; pass workers= too")
+    time_limit = DEFAULT_TIME_LIMIT if time_limit is None else time_limit
     groups = [g.tolist() for g in np.array_split(np.arange(M), _threads(parallel, M))]
-    controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups,
-                                    factory=controller_factory, cell_rows=cell_rows)
+    if n_workers is None:
+        controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups,
+                                        factory=controller_factory, cell_rows=cell_rows)
+    else:
+        controllers = [None] * M  # built in the worker processes
     opts0 = setup.options[0]
     md = {
         "algorithm": "Algorithm 1 (Carron & Zeilinger 2020)",
@@ -362,11 +388,23 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             rec.arrays["references"][0] = _scheduled(reference_update, 0, dt, p0, c0)
             rec.arrays["errors"][0] = np.linalg.norm(p0 - rec.arrays["references"][0], axis=1)
 
-    fleet = LocalFleet(agents, groups)
-    bar = _progress_bar(progress, K, start)
+    if n_workers is None:
+        fleet = LocalFleet(agents, groups)
+    else:
+        fleet = WorkerFleet(agents, *worker_specs(setup.models, setup.robot_models, setup.options),
+                            n_workers, time_limit=time_limit, start=start)
+    run_md = {"workers": n_workers}
+
+    def result(**extra):
+        if n_workers is not None:
+            run_md["worker_events"] = fleet.events
+        return rec.result(**run_md, **extra)
+
+    bar = None
     stop_reason = "completed"
     diameter = float(setup.region.diameter)
     try:
+        bar = _progress_bar(progress, K, start)
         r = rec.arrays["references"][start].copy()
         e = rec.arrays["errors"][start].copy()
         for k in range(start, K):
@@ -391,8 +429,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             if bar is not None:
                 bar.update(1)
             if checkpoint is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == K):
-                save_checkpoint(checkpoint, rec.result(), agents)
-            if callback is not None and callback(k, rec.result()) is True:
+                save_checkpoint(checkpoint, result(), agents)
+            if callback is not None and callback(k, result()) is True:
                 stop_reason = "callback"
                 break
             if stop_tol is not None and np.max(np.linalg.norm(p - c, axis=1)) <= stop_tol * diameter:
@@ -407,7 +445,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     except Exception as exc:
         # the iterations done are not lost: the exception carries them
         try:
-            exc.result = rec.result(stop_reason=f"error: {type(exc).__name__}: {exc}"[:300])
+            exc.result = result(stop_reason=f"error: {type(exc).__name__}: {exc}"[:300])
         except Exception:   # an exception type that refuses attributes
             pass
         raise
@@ -415,7 +453,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         if bar is not None:
             bar.close()
         fleet.close()
-    return rec.result(stop_reason=stop_reason)
+    return result(stop_reason=stop_reason)
 
 
 def _safety_options(radius, max_cell_rows, setup):
