@@ -16,7 +16,10 @@ previous plan (followed by the terminal law) with ``success=False`` and
 
 from __future__ import annotations
 
+import contextlib
+import io
 import time
+import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -29,11 +32,44 @@ from .ocp import build_stage_ocp
 from .options import BACKENDS, TARGET_COSTS, TERMINALS, MPCOptions
 
 __all__ = ["BACKENDS", "ClosedLoop", "MPCSolution", "TARGET_COSTS", "TERMINALS", "TrackingMPC",
-           "closed_loop"]
+           "closed_loop", "default_norm_epsilon"]
 
 _FEAS_TOL = 1e-6
 # fatrop's rank threshold of the stage-equality LU; see docs/backend_notes.md
 _FATROP_LU_TOL = 1e-4
+
+
+NORM_EPSILON_SCALE = 1e-3
+"""Default smoothing of the norm target cost, relative to the size of the position set."""
+
+
+def default_norm_epsilon(model):
+    """Default ``norm_epsilon``: ``1e-3`` times the diagonal of the positions' bounding box.
+
+    The box is that of ``{C x : A_x x <= b_x}`` (the region, once
+    ``model.with_region`` added it); for a model whose positions are unbounded
+    it is 1e-3 (position units).  See ``norm_epsilon`` of :class:`TrackingMPC`.
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    float
+    """
+    lo, hi = model.position_bounds()
+    diag = float(np.linalg.norm(hi - lo))
+    return NORM_EPSILON_SCALE * diag if np.isfinite(diag) and diag > 0 else NORM_EPSILON_SCALE
+
+
+def _casadi_reason(exc):
+    """The informative line of a CasADi error (its assertion text, not the call chain)."""
+    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
+    for ln in lines:
+        if not ln.startswith(".../") and "Error calling" not in ln:
+            return ln[:300]
+    return lines[-1][:300] if lines else type(exc).__name__
 
 
 @dataclass
@@ -141,7 +177,10 @@ class TrackingMPC:
         options = MPCOptions.coerce(options)
         if overrides:
             options = options.replace(**overrides)
-        if options.backend not in available_backends():
+        if options.backend == "rti":  # not an NLP solver: not in available_backends()
+            if not ca.has_conic("hpipm"):
+                raise ValueError("backend 'rti' needs CasADi's HPIPM plugin, absent from this build")
+        elif options.backend not in available_backends():
             raise ValueError(f"backend {options.backend!r} is not available in this CasADi build")
         nx, nu = model.nx, model.nu
         Q = options.Q
@@ -150,7 +189,7 @@ class TrackingMPC:
         R = 0.1 * np.eye(nu) if options.R is None else options.R
         Q = check_weight(Q, nx, "Q", definite=False)
         R = check_weight(R, nu, "R", definite=True)
-        eps = model.mpc_norm_epsilon if options.norm_epsilon is None else options.norm_epsilon
+        eps = default_norm_epsilon(model) if options.norm_epsilon is None else options.norm_epsilon
         ingredients = options.ingredients
         if options.terminal == "ellipsoid":
             P = np.asarray(ingredients.P, dtype=float)
@@ -172,9 +211,28 @@ class TrackingMPC:
         # solve, is built on the first failure: most fatrop runs never need it, and
         # building it is a third of the start-up of a short run.
         self._solvers, self._buffers = {}, {}
-        self._buffer(self.backend)
+        self.backend_fallback = None   # why the requested backend was replaced, if it was
+        # the NLP solver of the full solves: the backend itself or, for "rti" (whose cold
+        # starts need one), fatrop where this CasADi build has it, else IPOPT
+        self._nlp_name = self.backend
+        if self.backend == "rti":
+            self._nlp_name = "fatrop" if ca.has_nlpsol("fatrop") else "ipopt"
+        self._buffer(self._nlp_name)   # a backend that cannot take the problem switches to IPOPT
+        if self.backend_fallback is not None:
+            self._nlp_name = "ipopt"
         self._steady_eval = Buffered(self.ocp.xbar)
         self._step_eval = Buffered(model.function)
+        self._rti = None
+        if self.backend == "rti":  # the real-time iteration; the NLP backend does cold starts
+            from .rti import RealTimeIteration
+
+            rti = {k[4:]: v for k, v in self.solver_options.items() if k.startswith("rti.")}
+            self._rti = RealTimeIteration(self, **rti)
+
+    @property
+    def _nlp_backend(self):
+        """The NLP solver of the full solves (for ``"rti"``: fatrop where it builds, else IPOPT)."""
+        return self._nlp_name
 
     # the options, read through (one place holds them)
     horizon = property(lambda self: self.options.horizon, doc="int: the horizon N.")
@@ -200,8 +258,11 @@ class TrackingMPC:
         fatrop solve.
         """
         if name not in self._buffers:
-            self._solvers[name] = self._make_solver(name)
-            self._buffers[name] = self._make_buffer(self._solvers[name])
+            solver = self._make_solver(name)
+            if name != "ipopt" and self.backend_fallback is not None:
+                name = "ipopt"   # the backend could not take the problem; IPOPT replaced it
+            self._solvers[name] = solver
+            self._buffers[name] = self._make_buffer(solver)
         return self._buffers[name]
 
     def _solver_options(self, backend):
@@ -216,6 +277,13 @@ class TrackingMPC:
                     "ipopt.warm_start_mult_bound_push": 1e-6,
                     "ipopt.mu_init": 1e-3,
                     "ipopt.tol": 1e-9}
+            if self.model.steady_function is None:
+                # the implicit (4h) x_bar = f(x_bar, u_bar) is rank-deficient for a robot at
+                # rest (a differential drive's px and py rows both point along its heading):
+                # with IPOPT's on-demand regularisation its cold starts ended in
+                # Error_In_Step_Computation / Search_Direction_Becomes_Too_Small (6 of 2400
+                # solves of the issue-10 pentagon fleet); regularising every step fixed them
+                opts["ipopt.perturb_always_cd"] = "yes"
         else:
             # fatrop detects the OCP structure from the stage-ordered problem.  It has
             # no warm_start_init_point option (casadi 3.8.2 rejects it at the first
@@ -251,10 +319,22 @@ class TrackingMPC:
         return Buffered(solver, fixed)
 
     def _make_solver(self, backend):
+        # CasADi reports fatrop's structure detection row by row on sys.stderr; the
+        # outcome is summarised in one warning instead (a flood helps nobody)
+        log = io.StringIO()
         try:
-            return ca.nlpsol(f"mpc_{backend}", backend, self.ocp.nlp, self._solver_options(backend))
+            with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
+                return ca.nlpsol(f"mpc_{backend}", backend, self.ocp.nlp, self._solver_options(backend))
         except RuntimeError as exc:
-            raise ValueError(f"could not build the {backend} solver: {exc}") from exc
+            if backend == "ipopt":
+                raise ValueError(f"could not build the {backend} solver: {exc}") from exc
+            reason = _casadi_reason(exc)
+        self.backend_fallback = (f"backend {backend!r} cannot take this problem ({reason}); "
+                                 f"solving with IPOPT instead")
+        warnings.warn(self.backend_fallback, RuntimeWarning, stacklevel=5)
+        if self.options.backend != "rti":   # rti keeps its steps; only its cold starts move to IPOPT
+            self.options = self.options.replace(backend="ipopt")
+        return self._make_solver("ipopt")
 
     # ------------------------------------------------------------------ solve
     def _terminal_law(self, x, x_bar, u_bar):
@@ -370,6 +450,8 @@ class TrackingMPC:
         if warm_start is not None and (warm_start.x_pred.shape != (self.horizon + 1, self.model.nx)
                                        or warm_start.w is None or warm_start.w.shape != (self.ocp.nw,)):
             raise ValueError("warm_start comes from a TrackingMPC with another model or horizon")
+        if self._rti is not None and warm_start is not None:
+            return self._rti.solve(x0, reference, warm_start)
         z0, lam_g, lam_x = self._initial_guess(x0, warm_start)
         p = np.concatenate([x0, reference, self._cell_parameters(cell)])
         best, statuses, total_time, total_iter = None, [], 0.0, 0
@@ -422,7 +504,8 @@ class TrackingMPC:
 
     def _attempt(self, z_init, lam_g, lam_x, p, x0, reference):
         """One solve, with IPOPT rescuing a failed fatrop solve; (solution or None, status, time, iters)."""
-        order = [self.backend] + (["ipopt"] if self.backend != "ipopt" else [])
+        first = self._nlp_backend
+        order = [first] + (["ipopt"] if first != "ipopt" else [])
         total_time, total_iter, words = 0.0, 0, []
         for name in order:
             buf = self._buffer(name)
@@ -448,7 +531,7 @@ class TrackingMPC:
                 word = "solver_error: " + str(exc).splitlines()[0]
             total_time += time.perf_counter() - t0
             total_iter += int(stats.get("iter_count", 0))
-            words.append(word if name == self.backend else f"{name}: {word}")
+            words.append(word if name == first else f"{name}: {word}")
             if crashed or not ok:
                 continue
             z, g = outs["x"].copy(), outs["g"].copy()
@@ -623,7 +706,8 @@ def closed_loop(mpc, x0, reference, steps):
 
 
 def available_backends():
-    """The MPC backends this CasADi build can construct, fastest first.
+    """The NLP backends this CasADi build can construct, fastest first (``"rti"``, a
+    real-time approximation, is not among them: it does not reach their end).
 
     Returns
     -------

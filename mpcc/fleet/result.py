@@ -74,7 +74,49 @@ class FleetResult:
     metadata: dict = field(default_factory=dict)
     """Set-up and provenance: backend, horizon, options, models, versions, wall time."""
 
+    # -- how the run ended, equality ---------------------------------------
+    @property
+    def stop_reason(self) -> str:
+        """str: why the run ended: ``"completed"`` (all iterations), ``"tol"`` (centroidal
+        to the ``tol`` of :func:`simulate_mpcc`), ``"callback"`` (the callback returned
+        True), ``"interrupted"`` (KeyboardInterrupt) or ``"error: <exception>"``."""
+        return str(self.metadata.get("stop_reason", "completed"))
+
+    @property
+    def stopped_early(self) -> bool:
+        """bool: the run ended before its requested iterations."""
+        return self.stop_reason != "completed"
+
+    def __eq__(self, other):
+        """Same arrays (NaN equal to NaN) and the same metadata; never raises."""
+        if not isinstance(other, FleetResult):
+            return NotImplemented
+        for f in dataclasses.fields(self):
+            a, b = getattr(self, f.name), getattr(other, f.name)
+            if f.name == "metadata":
+                try:
+                    if jsonable(a) != jsonable(b):
+                        return False
+                except Exception:
+                    return False
+                continue
+            a, b = np.asarray(a), np.asarray(b)
+            if a.shape != b.shape or a.dtype.kind != b.dtype.kind:
+                return False
+            if not np.array_equal(a, b, equal_nan=a.dtype.kind in "fc"):
+                return False
+        return True
+
+    __hash__ = None
+
     # -- derived sizes ------------------------------------------------------
+    @property
+    def timeouts(self) -> np.ndarray:
+        """(K, M) bool: the robot's solve was cut off by a worker time limit (its worker
+        process was killed and restarted; the robot applied its fallback plan).  Only
+        runs with ``workers=`` have them; the events are in ``metadata["worker_events"]``."""
+        return np.char.startswith(np.asarray(self.statuses, dtype=str), "timeout")
+
     @property
     def iterations(self) -> int:
         """K, the number of iterations run."""
@@ -116,7 +158,7 @@ class FleetResult:
             ``horizon``, ``wall_time_s``, ``min_separation`` (over the run; None for one robot),
             ``safety_radius`` (None when the run did not record one) and
             ``separation_violations`` (iterates closer than 2 x safety_radius
-            by more than 1e-9; 0 without a radius).
+            by more than 1e-9; 0 without a radius), ``stop_reason``.
         """
         K = self.iterations
         times_ms = 1e3 * self.solve_times.ravel()
@@ -150,6 +192,7 @@ class FleetResult:
             "safety_radius": md.get("safety_radius"),
             "separation_violations": int(np.sum(self.min_separation
                                                 < 2 * (md.get("safety_radius") or 0.0) - 1e-9)),
+            "stop_reason": self.stop_reason,
         }
 
     # -- plots (the paper's figures) -----------------------------------------

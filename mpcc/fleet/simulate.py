@@ -52,12 +52,30 @@ class FleetSetup:
     """Tolerance of the reference gate."""
 
 
+def _check_option_names(names):
+    """Unknown keywords of simulate_mpcc: name the closest option or keyword, list them all."""
+    import difflib
+    import inspect
+
+    from ..control.options import MPCOptions
+
+    own = [n for n, p in inspect.signature(simulate_mpcc).parameters.items()
+           if p.kind is not inspect.Parameter.VAR_KEYWORD and n not in ("model", "x0", "region")]
+    valid = set(MPCOptions.names())
+    for name in names:
+        if name not in valid:
+            close = difflib.get_close_matches(name, sorted(valid | set(own)), n=1)
+            hint = f" (did you mean {close[0]!r}?)" if close else ""
+            raise TypeError(f"simulate_mpcc() got an unknown option {name!r}{hint}; MPC options: "
+                            f"{', '.join(MPCOptions.names())}; simulate_mpcc keywords: {', '.join(own)}")
+
+
 def _robot_options(mpc_options, legacy, robot_options, horizon, backend, M):
     """One MPCOptions per robot from the fleet's options and the per-robot overrides."""
     from ..control.options import MPCOptions
 
     mpc_options = MPCOptions.coerce(mpc_options, "mpc_options")
-    MPCOptions.check_names(legacy)
+    _check_option_names(legacy)
     common = {**legacy}
     if horizon is not None:
         common["horizon"] = check_int(horizon, "horizon", 1)
@@ -155,9 +173,10 @@ def _threads(parallel, M):
 
 def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None, backend=None, *,
                   mpc_options=None, robot_options=None, gate_tol=None, callback=None,
-                  record_predictions=True, optimal_cost=None, parallel=None, progress=True,
-                  checkpoint=None, checkpoint_every=10, seed=None, controller_factory=None,
-                  safety_radius=0.0, dt=None, reference_update=None, max_cell_rows=None, **options):
+                  record_predictions=True, optimal_cost=None, parallel=None, workers=None,
+                  time_limit=None, progress=True, checkpoint=None, checkpoint_every=10, seed=None,
+                  controller_factory=None, safety_radius=0.0, dt=None, reference_update=None,
+                  max_cell_rows=None, tol=None, settle_radius=0.0, **options):
     """Run Algorithm 1 (model predictive coverage control) for a fleet.
 
     Parameters
@@ -193,7 +212,11 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         max(1, region diameter).
     callback : callable(k, result_so_far), optional
         Called after every iteration with a truncated FleetResult view (e.g. for
-        live plots); must not mutate it.
+        live plots); must not mutate it.  Returning ``True`` stops the run
+        (``stop_reason "callback"``).  An exception raised in it (or anywhere in
+        the loop) propagates with the FleetResult of the iterations done attached
+        as ``exc.result`` (``stop_reason "error: ..."``); ``KeyboardInterrupt``
+        returns that result (``stop_reason "interrupted"``) with a warning.
     record_predictions : bool
         Store each robot's predicted horizon per iteration.
     optimal_cost : float, optional
@@ -204,6 +227,18 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         solver must not be called from two threads at once).  Results are bit
         for bit those of the serial run; the speed-up is small (solves hold the
         GIL part of the time).
+    workers : None, int or "auto", optional
+        Worker processes for the robots' solves (:mod:`mpcc.fleet.workers`): None
+        (default) solves in this process; an int, that many processes (at most M);
+        ``"auto"``, one per usable core.  Each worker builds its controllers once
+        and gets one message per iteration.  A worker whose solve does not return
+        within ``time_limit`` is killed and restarted; its robots apply their
+        fallback plan (status ``"timeout: ..."``, :attr:`FleetResult.timeouts`) and
+        the event is listed in ``metadata["worker_events"]``, so no run can hang.
+        A run without such an event is bit for bit the serial run.  Starting the
+        workers takes about a second (imports, solver builds).
+    time_limit : float, optional
+        Seconds one solve may take in a worker (default 10); only with ``workers``.
     progress : bool
         Show a tqdm progress bar.
     checkpoint : str or os.PathLike, optional
@@ -248,6 +283,19 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     max_cell_rows : int, optional
         Half-planes per buffered cell the MPC is built for (default
         min(M - 1, 10)); a robot whose cell needs more holds (recorded).
+    tol : float, optional
+        Stop once the fleet is centroidal to ``tol``: after the first iteration
+        with ``max_i ||p_i - c_i(p)|| <= tol * D`` (D the region's diameter;
+        relative, as in :func:`mpcc.lloyd` and :func:`mpcc.check_proposition1`),
+        ``stop_reason "tol"``.  None runs all iterations.
+    settle_radius : float
+        Documented relaxation of the gate (Algorithm 1, line 8), in position
+        units: a robot within ``settle_radius`` of its reference never blocks an
+        update (a strict decrease still needs a genuine decrease), so robots
+        that oscillate by a few cm around their references while parking do not
+        stall the fleet.  Condition (1) of Proposition 1 then holds up to
+        ``settle_radius`` (:func:`mpcc.check_proposition1` reads it from the
+        result's metadata).  0 (default) is the paper's gate.
     **options
         Fields of :class:`mpcc.MPCOptions` (``Q``, ``R``, ``target_weight``,
         ``norm_epsilon``, ``solver_options``, ...), the older spelling of
@@ -270,13 +318,29 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     checkpoint_every = check_int(checkpoint_every, "checkpoint_every", 1)
     if callback is not None and not callable(callback):
         raise ArgumentTypeError("callback must be callable(k, result)")
+    stop_tol = None if tol is None else check_tol(tol, "tol")
+    settle = check_tol(settle_radius, "settle_radius")
     M, K = len(setup.x0), setup.iterations
     safety_radius, cell_rows = _safety_options(safety_radius, max_cell_rows, setup)
     dt, reference_update = _time_options(density, setup.models, dt, reference_update)
     moving = _is_time_varying(density)
+    from .workers import DEFAULT_TIME_LIMIT, WorkerFleet, resolve_workers, worker_specs
+
+    n_workers = resolve_workers(workers, M)
+    if n_workers is not None and parallel is not None:
+        raise ValueError("pass either parallel (threads) or workers (processes), not both")
+    if n_workers is not None and (cell_rows or controller_factory is not None):
+        raise ValueError("workers= does not support safety_radius > 0 or controller_factory yet; "
+                         "run those in this process (workers=None)")
+    if time_limit is not None and n_workers is None:
+        raise ValueError("time_limit bounds the solves of worker processes; pass workers= too")
+    time_limit = DEFAULT_TIME_LIMIT if time_limit is None else time_limit
     groups = [g.tolist() for g in np.array_split(np.arange(M), _threads(parallel, M))]
-    controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups,
-                                    factory=controller_factory, cell_rows=cell_rows)
+    if n_workers is None:
+        controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups,
+                                        factory=controller_factory, cell_rows=cell_rows)
+    else:
+        controllers = [None] * M  # built in the worker processes
     opts0 = setup.options[0]
     md = {
         "algorithm": "Algorithm 1 (Carron & Zeilinger 2020)",
@@ -290,6 +354,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         "dt": dt,
         "reference_update": reference_update if isinstance(reference_update, str) else repr(reference_update),
         "gate_tol": setup.gate_tol,
+        "settle_radius": settle,
+        "tol": stop_tol,
         "seed": seed,
         "optimal_cost": optimal_cost,
         "versions": package_versions(),
@@ -322,9 +388,23 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             rec.arrays["references"][0] = _scheduled(reference_update, 0, dt, p0, c0)
             rec.arrays["errors"][0] = np.linalg.norm(p0 - rec.arrays["references"][0], axis=1)
 
-    fleet = LocalFleet(agents, groups)
-    bar = _progress_bar(progress, K, start)
+    if n_workers is None:
+        fleet = LocalFleet(agents, groups)
+    else:
+        fleet = WorkerFleet(agents, *worker_specs(setup.models, setup.robot_models, setup.options),
+                            n_workers, time_limit=time_limit, start=start)
+    run_md = {"workers": n_workers}
+
+    def result(**extra):
+        if n_workers is not None:
+            run_md["worker_events"] = fleet.events
+        return rec.result(**run_md, **extra)
+
+    bar = None
+    stop_reason = "completed"
+    diameter = float(setup.region.diameter)
     try:
+        bar = _progress_bar(progress, K, start)
         r = rec.arrays["references"][start].copy()
         e = rec.arrays["errors"][start].copy()
         for k in range(start, K):
@@ -337,8 +417,11 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
                 r = _scheduled(reference_update, k + 1, dt, p, c)
                 e = np.linalg.norm(p - r, axis=1)
             else:
+                dist = np.linalg.norm(p - r, axis=1)
+                if settle > 0:  # the documented relaxation: a settled robot never blocks
+                    dist = np.where(dist <= settle, np.minimum(dist, e), dist)
                 updated = reference_update == "centroids" or \
-                    reference_gate(np.linalg.norm(p - r, axis=1), e, tol=setup.gate_tol)   # line 8
+                    reference_gate(dist, e, tol=setup.gate_tol)     # line 8
                 if updated:                                         # line 9
                     r = c.copy()
                     e = np.linalg.norm(p - r, axis=1)
@@ -346,14 +429,31 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             if bar is not None:
                 bar.update(1)
             if checkpoint is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == K):
-                save_checkpoint(checkpoint, rec.result(), agents)
-            if callback is not None:
-                callback(k, rec.result())
+                save_checkpoint(checkpoint, result(), agents)
+            if callback is not None and callback(k, result()) is True:
+                stop_reason = "callback"
+                break
+            if stop_tol is not None and np.max(np.linalg.norm(p - c, axis=1)) <= stop_tol * diameter:
+                stop_reason = "tol"
+                break
+    except KeyboardInterrupt:
+        stop_reason = "interrupted"
+        import warnings
+
+        warnings.warn(f"simulate_mpcc interrupted after {rec.done} of {K} iterations; returning "
+                      "the partial FleetResult (stop_reason 'interrupted')", RuntimeWarning, stacklevel=2)
+    except Exception as exc:
+        # the iterations done are not lost: the exception carries them
+        try:
+            exc.result = result(stop_reason=f"error: {type(exc).__name__}: {exc}"[:300])
+        except Exception:   # an exception type that refuses attributes
+            pass
+        raise
     finally:
         if bar is not None:
             bar.close()
         fleet.close()
-    return rec.result()
+    return result(stop_reason=stop_reason)
 
 
 def _safety_options(radius, max_cell_rows, setup):
