@@ -59,7 +59,7 @@ class MPCOptions:
     """Smoothing eps > 0 of the norm target cost, in position units.  None (default): set per
     problem from its scale, 1e-3 times the diagonal of the bounding box of the positions the
     model's state constraints allow (the region; 1e-3 if unbounded), see
-    :func:`mpcc.control.mpc.default_norm_epsilon`.  The target cost's curvature at its kink is
+    ``mpcc.control.mpc.default_norm_epsilon``.  The target cost's curvature at its kink is
     w_t / eps, so a tiny eps stalls the solvers where the optimum sits on the kink (holonomic
     robots, robots arriving): on the issue-10 differential drive (pentagon with 5 m sides,
     8 robots, 300 iterations, IPOPT) eps = 1e-5 gave 94 failed solves of 2400, 1e-3 gave 20,

@@ -325,6 +325,16 @@ class RealTimeIteration:
     def solve(self, x0, reference, warm_start=None):
         """One real-time solve of problem (4); same contract as :meth:`TrackingMPC.solve`.
 
+        Parameters
+        ----------
+        x0 : (nx,) array_like
+            Current state.
+        reference : (p,) array_like
+            Reference position r.
+        warm_start : MPCSolution, optional
+            The previous solution: its plan is the linearisation point of the SQP
+            step.  Without it, the NLP backend solves in full.
+
         Returns
         -------
         MPCSolution

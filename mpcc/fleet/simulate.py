@@ -228,7 +228,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         for bit those of the serial run; the speed-up is small (solves hold the
         GIL part of the time).
     workers : None, int or "auto", optional
-        Worker processes for the robots' solves (:mod:`mpcc.fleet.workers`): None
+        Worker processes for the robots' solves (``mpcc.fleet.workers``): None
         (default) solves in this process; an int, that many processes (at most M);
         ``"auto"``, one per usable core.  Each worker builds its controllers once
         and gets one message per iteration.  A worker whose solve does not return
