@@ -118,3 +118,26 @@ def test_wrong_types_are_type_errors_and_value_errors():
             call()
         with pytest.raises(ValueError):
             call()
+
+
+def _public_methods():
+    for name, obj in _callables():
+        if not inspect.isclass(obj):
+            continue
+        for attr, member in vars(obj).items():
+            if attr.startswith("_"):
+                continue
+            func = member.__func__ if isinstance(member, (classmethod, staticmethod)) else member
+            if inspect.isfunction(func):
+                yield f"{name}.{attr}", func
+
+
+@pytest.mark.parametrize("name,func", list(_public_methods()), ids=lambda v: v if isinstance(v, str) else "")
+def test_every_method_parameter_is_documented(name, func):
+    doc = FunctionDoc(func)
+    params = [p for p in inspect.signature(func).parameters.values() if p.name not in ("self", "cls")]
+    if not params:
+        return
+    documented = {part.strip().lstrip("*") for p in doc["Parameters"] for part in p.name.split(",")}
+    missing = [p.name for p in params if p.name not in documented]
+    assert not missing, f"{name}: parameters {missing} are not in its Parameters section"
