@@ -167,6 +167,10 @@ class LocalFleet:
 
         return [o for part in self._pool.map(run, self.groups) for o in part]
 
+    def metadata(self):
+        """What the FleetResult records of this fleet (no worker processes)."""
+        return {"workers": None}
+
     def close(self):
         """Shut the thread pool down."""
         if self._pool is not None:

@@ -11,6 +11,7 @@ once, and loops, recording into a :class:`.recorder.Recorder`; checkpoints are
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -315,131 +316,48 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     """
     setup = prepare(model, x0, region, density, iterations, horizon, backend, mpc_options=mpc_options,
                     robot_options=robot_options, gate_tol=gate_tol, **options)
-    checkpoint_every = check_int(checkpoint_every, "checkpoint_every", 1)
-    if callback is not None and not callable(callback):
-        raise ArgumentTypeError("callback must be callable(k, result)")
-    stop_tol = None if tol is None else check_tol(tol, "tol")
-    settle = check_tol(settle_radius, "settle_radius")
-    M, K = len(setup.x0), setup.iterations
-    safety_radius, cell_rows = _safety_options(safety_radius, max_cell_rows, setup)
-    dt, reference_update = _time_options(density, setup.models, dt, reference_update)
-    moving = _is_time_varying(density)
-    from .workers import DEFAULT_TIME_LIMIT, WorkerFleet, resolve_workers, worker_specs
-
-    n_workers = resolve_workers(workers, M)
-    if n_workers is not None and parallel is not None:
-        raise ValueError("pass either parallel (threads) or workers (processes), not both")
-    if n_workers is not None and (cell_rows or controller_factory is not None):
-        raise ValueError("workers= does not support safety_radius > 0 or controller_factory yet; "
-                         "run those in this process (workers=None)")
-    if time_limit is not None and n_workers is None:
-        raise ValueError("time_limit bounds the solves of worker processes; pass workers= too")
-    time_limit = DEFAULT_TIME_LIMIT if time_limit is None else time_limit
-    groups = [g.tolist() for g in np.array_split(np.arange(M), _threads(parallel, M))]
-    if n_workers is None:
-        controllers = build_controllers(setup.models, setup.robot_models, setup.options, groups,
-                                        factory=controller_factory, cell_rows=cell_rows)
-    else:
-        controllers = [None] * M  # built in the worker processes
-    opts0 = setup.options[0]
-    md = {
-        "algorithm": "Algorithm 1 (Carron & Zeilinger 2020)",
-        "backend": opts0.backend,
-        "horizon": opts0.horizon,
-        "options": jsonable(opts0.to_dict()),
-        "robot_options": jsonable([o.to_dict() if o is not opts0 else None for o in setup.options]),
-        "models": [m.name for m in setup.models],
-        "density": None if density is None else repr(density),
-        "safety_radius": safety_radius,
-        "dt": dt,
-        "reference_update": reference_update if isinstance(reference_update, str) else repr(reference_update),
-        "gate_tol": setup.gate_tol,
-        "settle_radius": settle,
-        "tol": stop_tol,
-        "seed": seed,
-        "optimal_cost": optimal_cost,
-        "versions": package_versions(),
-    }
+    run = _run_options(setup, density, tol=tol, settle_radius=settle_radius, safety_radius=safety_radius,
+                       max_cell_rows=max_cell_rows, dt=dt, reference_update=reference_update,
+                       workers=workers, parallel=parallel, time_limit=time_limit,
+                       controller_factory=controller_factory, checkpoint_every=checkpoint_every,
+                       callback=callback)
     record_predictions = bool(record_predictions)
+    md = _metadata(setup, run, density, seed, optimal_cost)
     md["fingerprint"] = fingerprint(setup.x0, setup.region.vertices, setup.robot_models, md, record_predictions)
-    rec = Recorder(K, setup.robot_models, opts0.horizon, record_predictions, setup.region, md)
-    agents = [Agent(i, setup.robot_models[i], controllers[i], setup.x0[i]) for i in range(M)]
-
-    def coverage(p, k):
-        # centroids and H from one exact diagram, with Φ(·, t_k); the cell polygons are not built
-        from ..coverage.cost import _centroids_and_cost
-
-        c, h = _centroids_and_cost(p, setup.region, density.at(k * dt) if moving else density)
-        return np.asarray(c, float), float(h)
-
-    start = 0
-    if checkpoint is not None and os.path.exists(checkpoint):
-        previous, warm = load_checkpoint(checkpoint, md["fingerprint"])
-        start = rec.resume(previous)
-        for i, ag in enumerate(agents):
-            ag.x = rec.arrays["states"][start, i].copy()
-            ag.previous = warm[i]
-        md["resumed_from"] = start
-    else:
-        p0 = rec.positions_of(setup.x0)
-        c0, h0 = coverage(p0, 0)   # line 1
-        rec.start(setup.x0, c0, h0)
-        if callable(reference_update):
-            rec.arrays["references"][0] = _scheduled(reference_update, 0, dt, p0, c0)
-            rec.arrays["errors"][0] = np.linalg.norm(p0 - rec.arrays["references"][0], axis=1)
-
-    if n_workers is None:
-        fleet = LocalFleet(agents, groups)
-    else:
-        fleet = WorkerFleet(agents, *worker_specs(setup.models, setup.robot_models, setup.options),
-                            n_workers, time_limit=time_limit, start=start)
-    run_md = {"workers": n_workers}
+    K = setup.iterations
+    rec = Recorder(K, setup.robot_models, setup.options[0].horizon, record_predictions, setup.region, md)
+    agents = _agents(setup, run, controller_factory)
+    coverage = _coverage(setup, density, run)
+    refs = _References(run.reference_update, run.settle, setup.gate_tol, run.dt)
+    start = _begin(rec, agents, setup, checkpoint, coverage, refs)
+    fleet = _fleet(agents, setup, run, start)
 
     def result(**extra):
-        if n_workers is not None:
-            run_md["worker_events"] = fleet.events
-        return rec.result(**run_md, **extra)
+        return rec.result(**fleet.metadata(), **extra)
 
-    bar = None
-    stop_reason = "completed"
-    diameter = float(setup.region.diameter)
+    bar, stop_reason, diameter = None, "completed", float(setup.region.diameter)
     try:
         bar = _progress_bar(progress, K, start)
-        r = rec.arrays["references"][start].copy()
-        e = rec.arrays["errors"][start].copy()
+        r, e = rec.arrays["references"][start].copy(), rec.arrays["errors"][start].copy()
         for k in range(start, K):
-            cells = _cells(rec.positions_of(rec.arrays["states"][k]), setup, safety_radius, cell_rows)
+            cells = _cells(rec.positions_of(rec.arrays["states"][k]), setup, run.safety_radius, run.cell_rows)
             rec.record_solves(k, fleet.act(r, cells))               # lines 3-7, local
             p = rec.positions_of(rec.arrays["states"][k + 1])
             c, h = coverage(p, k + 1)
-            if callable(reference_update):                          # a planned schedule
-                updated = True
-                r = _scheduled(reference_update, k + 1, dt, p, c)
-                e = np.linalg.norm(p - r, axis=1)
-            else:
-                dist = np.linalg.norm(p - r, axis=1)
-                if settle > 0:  # the documented relaxation: a settled robot never blocks
-                    dist = np.where(dist <= settle, np.minimum(dist, e), dist)
-                updated = reference_update == "centroids" or \
-                    reference_gate(dist, e, tol=setup.gate_tol)     # line 8
-                if updated:                                         # line 9
-                    r = c.copy()
-                    e = np.linalg.norm(p - r, axis=1)
+            updated, r, e = refs.step(k, p, c, r, e)                # lines 8-10
             rec.record_iterate(k, p, c, h, updated, r, e)
             if bar is not None:
                 bar.update(1)
-            if checkpoint is not None and ((k + 1) % checkpoint_every == 0 or k + 1 == K):
+            if checkpoint is not None and ((k + 1) % run.checkpoint_every == 0 or k + 1 == K):
                 save_checkpoint(checkpoint, result(), agents)
             if callback is not None and callback(k, result()) is True:
                 stop_reason = "callback"
                 break
-            if stop_tol is not None and np.max(np.linalg.norm(p - c, axis=1)) <= stop_tol * diameter:
+            if run.stop_tol is not None and np.max(np.linalg.norm(p - c, axis=1)) <= run.stop_tol * diameter:
                 stop_reason = "tol"
                 break
     except KeyboardInterrupt:
         stop_reason = "interrupted"
-        import warnings
-
         warnings.warn(f"simulate_mpcc interrupted after {rec.done} of {K} iterations; returning "
                       "the partial FleetResult (stop_reason 'interrupted')", RuntimeWarning, stacklevel=2)
     except Exception as exc:
@@ -454,6 +372,157 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
             bar.close()
         fleet.close()
     return result(stop_reason=stop_reason)
+
+
+@dataclass
+class _RunOptions:
+    """The validated options of the loop itself (everything but the set-up and the MPC)."""
+
+    stop_tol: float
+    settle: float
+    safety_radius: float
+    cell_rows: int
+    dt: float
+    reference_update: object
+    moving: bool
+    n_workers: int
+    time_limit: float
+    groups: list
+    checkpoint_every: int
+
+
+def _run_options(setup, density, *, tol, settle_radius, safety_radius, max_cell_rows, dt, reference_update,
+                 workers, parallel, time_limit, controller_factory, checkpoint_every, callback):
+    """Validate the loop's options against the set-up; see :func:`simulate_mpcc`."""
+    from .workers import DEFAULT_TIME_LIMIT, resolve_workers
+
+    checkpoint_every = check_int(checkpoint_every, "checkpoint_every", 1)
+    if callback is not None and not callable(callback):
+        raise ArgumentTypeError("callback must be callable(k, result)")
+    M = len(setup.x0)
+    safety_radius, cell_rows = _safety_options(safety_radius, max_cell_rows, setup)
+    dt, reference_update = _time_options(density, setup.models, dt, reference_update)
+    n_workers = resolve_workers(workers, M)
+    if n_workers is not None and parallel is not None:
+        raise ValueError("pass either parallel (threads) or workers (processes), not both")
+    if n_workers is not None and (cell_rows or controller_factory is not None):
+        raise ValueError("workers= does not support safety_radius > 0 or controller_factory yet; "
+                         "run those in this process (workers=None)")
+    if time_limit is not None and n_workers is None:
+        raise ValueError("time_limit bounds the solves of worker processes; pass workers= too")
+    return _RunOptions(
+        stop_tol=None if tol is None else check_tol(tol, "tol"),
+        settle=check_tol(settle_radius, "settle_radius"), safety_radius=safety_radius, cell_rows=cell_rows,
+        dt=dt, reference_update=reference_update, moving=_is_time_varying(density), n_workers=n_workers,
+        time_limit=DEFAULT_TIME_LIMIT if time_limit is None else time_limit,
+        groups=[g.tolist() for g in np.array_split(np.arange(M), _threads(parallel, M))],
+        checkpoint_every=checkpoint_every)
+
+
+def _metadata(setup, run, density, seed, optimal_cost):
+    """Set-up and provenance of a run, as stored in its FleetResult."""
+    opts0 = setup.options[0]
+    update = run.reference_update
+    return {
+        "algorithm": "Algorithm 1 (Carron & Zeilinger 2020)",
+        "backend": opts0.backend,
+        "horizon": opts0.horizon,
+        "options": jsonable(opts0.to_dict()),
+        "robot_options": jsonable([o.to_dict() if o is not opts0 else None for o in setup.options]),
+        "models": [m.name for m in setup.models],
+        "density": None if density is None else repr(density),
+        "safety_radius": run.safety_radius,
+        "dt": run.dt,
+        "reference_update": update if isinstance(update, str) else repr(update),
+        "gate_tol": setup.gate_tol,
+        "settle_radius": run.settle,
+        "tol": run.stop_tol,
+        "seed": seed,
+        "optimal_cost": optimal_cost,
+        "versions": package_versions(),
+    }
+
+
+def _agents(setup, run, controller_factory):
+    """The M agents; their controllers are built here, or in the worker processes."""
+    M = len(setup.x0)
+    if run.n_workers is None:
+        controllers = build_controllers(setup.models, setup.robot_models, setup.options, run.groups,
+                                        factory=controller_factory, cell_rows=run.cell_rows)
+    else:
+        controllers = [None] * M
+    return [Agent(i, setup.robot_models[i], controllers[i], setup.x0[i]) for i in range(M)]
+
+
+def _coverage(setup, density, run):
+    """``coverage(p, k)``: centroids and H of positions p at iteration k (Φ(·, t_k) if Φ moves)."""
+    from ..coverage.cost import _centroids_and_cost
+
+    def coverage(p, k):
+        # one exact diagram; the cell polygons are not built
+        phi = density.at(k * run.dt) if run.moving else density
+        c, h = _centroids_and_cost(p, setup.region, phi)
+        return np.asarray(c, float), float(h)
+
+    return coverage
+
+
+class _References:
+    """Lines 1 and 8-10 of Algorithm 1 under the chosen reference-update rule.
+
+    ``"gate"``: the paper's gate (a robot within ``settle`` of its reference never
+    blocks an update, the documented relaxation); ``"centroids"``: the references
+    follow the centroids at every iterate; a callable: a planned schedule.
+    """
+
+    def __init__(self, rule, settle, gate_tol, dt):
+        self.rule, self.settle, self.gate_tol, self.dt = rule, settle, gate_tol, dt
+
+    def initial(self, p0, c0):
+        """(r, e) of line 1."""
+        r = _scheduled(self.rule, 0, self.dt, p0, c0) if callable(self.rule) else c0
+        return r, np.linalg.norm(p0 - r, axis=1)
+
+    def step(self, k, p, c, r, e):
+        """(updated, r, e) after iteration k."""
+        if callable(self.rule):                                  # a planned schedule
+            r = _scheduled(self.rule, k + 1, self.dt, p, c)
+            return True, r, np.linalg.norm(p - r, axis=1)
+        dist = np.linalg.norm(p - r, axis=1)
+        if self.settle > 0:  # the documented relaxation: a settled robot never blocks
+            dist = np.where(dist <= self.settle, np.minimum(dist, e), dist)
+        updated = self.rule == "centroids" or reference_gate(dist, e, tol=self.gate_tol)   # line 8
+        if updated:                                              # line 9
+            r = c.copy()
+            e = np.linalg.norm(p - r, axis=1)
+        return updated, r, e
+
+
+def _begin(rec, agents, setup, checkpoint, coverage, refs):
+    """Line 1, or the state of a checkpointed run; returns the iteration to start from."""
+    if checkpoint is not None and os.path.exists(checkpoint):
+        previous, warm = load_checkpoint(checkpoint, rec.metadata["fingerprint"])
+        start = rec.resume(previous)
+        for i, ag in enumerate(agents):
+            ag.x = rec.arrays["states"][start, i].copy()
+            ag.previous = warm[i]
+        rec.metadata["resumed_from"] = start
+        return start
+    p0 = rec.positions_of(setup.x0)
+    c0, h0 = coverage(p0, 0)
+    rec.start(setup.x0, c0, h0)
+    rec.arrays["references"][0], rec.arrays["errors"][0] = refs.initial(p0, c0)
+    return 0
+
+
+def _fleet(agents, setup, run, start):
+    """Lines 3-7 for every agent: in this process (serial or threads) or in worker processes."""
+    if run.n_workers is None:
+        return LocalFleet(agents, run.groups)
+    from .workers import WorkerFleet, worker_specs
+
+    return WorkerFleet(agents, *worker_specs(setup.models, setup.robot_models, setup.options),
+                       run.n_workers, time_limit=run.time_limit, start=start)
 
 
 def _safety_options(radius, max_cell_rows, setup):

@@ -520,6 +520,10 @@ class WorkerFleet:
         self.k += 1
         return [ag.apply(sol) for ag, sol in zip(self.agents, sols)]
 
+    def metadata(self):
+        """What the FleetResult records of this fleet: the number of workers and their kills."""
+        return {"workers": self.pool.n_workers, "worker_events": self.events}
+
     def close(self):
         """Stop the worker processes."""
         self.pool.close()
