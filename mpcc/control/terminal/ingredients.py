@@ -107,7 +107,11 @@ def _alpha_input_cvxpy(P, G, h):
     # then sometimes reports "optimal_inaccurate" (the caller cross-checks against the closed form)
     with warnings.catch_warnings():
         warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-        prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11)
+        try:
+            prob.solve(solver=cp.CLARABEL, tol_gap_abs=1e-11, tol_gap_rel=1e-11, tol_feas=1e-11)
+        except cp.error.SolverError:
+            # an ill-conditioned P can defeat the tight tolerances: retry at Clarabel's own
+            prob.solve(solver=cp.CLARABEL)
     if prob.status not in ("optimal", "optimal_inaccurate") or tau.value is None or tau.value <= 0:
         raise RuntimeError(f"alpha_1 SDP did not solve: status {prob.status}")
     return 1.0 / float(tau.value)
@@ -246,8 +250,15 @@ def terminal_ingredients(f, x_eq, u_eq, Q, R, u_bounds=None, x_bounds=None, c=No
 
     # step 3: alpha_1
     G, h, _ = _constraint_directions(K, u_poly, x_poly, u_eq, x_eq)
-    alpha_1 = _alpha_input_cvxpy(P, G, h)
     alpha_1_cf = _alpha_input_closed_form(P, G, h)
+    try:
+        alpha_1 = _alpha_input_cvxpy(P, G, h)
+    except (cp.error.SolverError, RuntimeError) as exc:
+        # the SDP is the independent check; when the solver cannot take it, say so and use
+        # the closed form (exact for an ellipsoid in a polytope) rather than fail
+        warnings.warn(f"the alpha_1 SDP could not be solved ({exc}); alpha_1 is the closed form "
+                      f"{alpha_1_cf:.6g}, not cross-checked", RuntimeWarning, stacklevel=2)
+        alpha_1 = alpha_1_cf
 
     # step 4: alpha
     bound = _RemainderBound(model, x_eq, u_eq, K, A_K, P, W, samples, seed)
