@@ -90,6 +90,23 @@ class Agent:
         return sol, x_next
 
 
+def controller_key(model, options):
+    """What makes two robots share a controller: the same model object and equal options.
+
+    Parameters
+    ----------
+    model : Model
+        The model as given to :func:`mpcc.simulate_mpcc`.
+    options : MPCOptions
+
+    Returns
+    -------
+    tuple
+        Hashable.
+    """
+    return id(model), json.dumps(jsonable(options.to_dict()), sort_keys=True)
+
+
 def build_controllers(models, robot_models, options, groups, factory=None, cell_rows=0):
     """One TrackingMPC per (model object, per-robot options, worker group).
 
@@ -119,7 +136,7 @@ def build_controllers(models, robot_models, options, groups, factory=None, cell_
     group_of = {i: gi for gi, g in enumerate(groups) for i in g}
     built, out = {}, []
     for i, m in enumerate(models):
-        key = (id(m), json.dumps(jsonable(options[i].to_dict()), sort_keys=True), group_of[i])
+        key = (*controller_key(m, options[i]), group_of[i])
         if key not in built:
             built[key] = (factory or TrackingMPC)(robot_models[i], options[i], cell_rows=cell_rows)
         out.append(built[key])

@@ -545,13 +545,11 @@ def worker_specs(models, robot_models, options):
     specs : list of (Model, MPCOptions)
     spec_of : list of M int
     """
-    import json
-
-    from .io import jsonable
+    from .agents import controller_key
 
     index, specs, spec_of = {}, [], []
     for i, m in enumerate(models):
-        key = (id(m), json.dumps(jsonable(options[i].to_dict()), sort_keys=True))
+        key = controller_key(m, options[i])
         if key not in index:
             index[key] = len(specs)
             specs.append((robot_models[i], options[i]))
