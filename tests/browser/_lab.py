@@ -172,17 +172,22 @@ class LabServer:
                 except subprocess.TimeoutExpired:
                     pass
         finally:
-            for sig in (signal.SIGTERM, signal.SIGKILL):
-                try:
-                    os.killpg(self.proc.pid, sig)
-                except ProcessLookupError:
-                    break
-                try:
-                    self.proc.wait(timeout=10)
-                    break
-                except subprocess.TimeoutExpired:
-                    continue
+            stop_group(self.proc, timeout=10)
             self._log.close()
+
+
+def stop_group(proc, timeout):
+    """End the process group ``proc`` leads (ours alone): SIGTERM, then SIGKILL after ``timeout`` s."""
+    for sig in (signal.SIGTERM, signal.SIGKILL):
+        try:
+            os.killpg(proc.pid, sig)
+        except ProcessLookupError:
+            return
+        try:
+            proc.wait(timeout=timeout)
+            return
+        except subprocess.TimeoutExpired:
+            continue
 
 
 class NotebookPage:

@@ -7,7 +7,6 @@ import os
 import pathlib
 import re
 import secrets
-import signal
 import subprocess
 import sys
 import time
@@ -16,7 +15,7 @@ import urllib.request
 
 import pytest
 
-from _lab import RESULTS, ROOT, STDERR, free_port
+from _lab import RESULTS, ROOT, STDERR, free_port, stop_group
 from test_panels import wait_until
 
 
@@ -62,16 +61,7 @@ class VoilaServer:
     def stop(self):
         if self.proc is None:
             return
-        for sig in (signal.SIGTERM, signal.SIGKILL):
-            try:
-                os.killpg(self.proc.pid, sig)
-            except ProcessLookupError:
-                break
-            try:
-                self.proc.wait(timeout=15)
-                break
-            except subprocess.TimeoutExpired:
-                continue
+        stop_group(self.proc, timeout=15)
         self.log.close()
 
 
