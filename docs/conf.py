@@ -24,8 +24,12 @@ os.environ["MPLBACKEND"] = "module://matplotlib_inline.backend_inline"
 os.environ.setdefault("PYDEVD_DISABLE_FILE_VALIDATION", "1")
 
 import mpcc_docs
+from conftest import install_nbclient_wakeup  # the repository's conftest.py (ROOT is on sys.path)
 
 import mpcc
+
+# myst-nb executes the chapters with nbclient: the same missed-wake-up work-around as the tests
+install_nbclient_wakeup()
 
 project = "mpcc"
 author = "the mpcc authors"
