@@ -41,12 +41,15 @@ def test_cold_start_is_the_nlp_solve(mpc, solved):
 
 
 def test_rollout_is_the_model_trajectory_bit_for_bit(mpc, solved):
-    x0, _, sol = solved
+    x0, ref, sol = solved
     rng = np.random.default_rng(1)
     us = sol.u_pred + 0.05 * rng.standard_normal(sol.u_pred.shape)
-    (tail,) = mpc._rti._rollout(x0, us.ravel())
-    xs = np.vstack([x0, tail.reshape(-1, mpc.model.nx)])
-    np.testing.assert_array_equal(xs, mpc.model.simulate(x0, us))
+    o = mpc.ocp
+    z = np.zeros(o.lbx.size)
+    z[o.idx_u], z[o.idx_w] = us, sol.w
+    zr, _, _ = mpc._rti._verify(z, x0, np.concatenate([x0, ref]))
+    np.testing.assert_array_equal(zr[o.idx_x], mpc.model.simulate(x0, us))
+    np.testing.assert_array_equal(zr[o.idx_u], us)
 
 
 def test_a_kkt_point_is_a_fixed_point_of_the_sqp_step(mpc, solved):

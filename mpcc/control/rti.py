@@ -62,32 +62,43 @@ import time
 import casadi as ca
 import numpy as np
 
+from .._casadi import Buffered
+
 __all__ = ["RealTimeIteration"]
 
 
-class _FreshBuffered:
-    """Buffered evaluation with a new buffer per call.
+class _ConicBuffer:
+    """A CasADi QP solver (conic) evaluated in place, its inputs bound to given arrays.
 
-    CasADi 3.8.2's HPIPM conic evaluated through one persistent FunctionBuffer
-    returns the first call's solution on every later call (measured: the output
-    never changes); a buffer per call costs ~20 us and is right.
+    CasADi 3.8.2's HPIPM conic, evaluated twice through one FunctionBuffer, leaves
+    the second call's solution unwritten (measured: the output array keeps the
+    first solution, which breaks the second QP's constraints): the evaluation
+    consumes the bound result pointers.  Re-binding the outputs before every
+    evaluation (4 ``set_res``, ~3 us) fixes it; re-binding the inputs is not
+    needed (measured, and checked against a new buffer per call in
+    ``tests/test_rti.py``).
     """
 
-    def __init__(self, fn):
+    def __init__(self, fn, arrays):
         self.fn = fn
-        self.ins = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self.ins = [arrays[name] if name in arrays else np.zeros(fn.nnz_in(i))
+                    for i, name in enumerate(fn.name_in())]
         self.outs = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
-
-    def __call__(self, *args):
-        for a, v in zip(self.ins, args):
-            a[:] = v
-        buf, trigger = self.fn.buffer()
+        self._res = [memoryview(a) for a in self.outs]
+        self._buf, self._trigger = fn.buffer()
         for i, a in enumerate(self.ins):
-            buf.set_arg(i, memoryview(a))
-        for i, a in enumerate(self.outs):
-            buf.set_res(i, memoryview(a))
-        trigger()
-        return [o.copy() for o in self.outs]
+            self._buf.set_arg(i, memoryview(a))
+        self.x = self.outs[list(fn.name_out()).index("x")]
+
+    def run(self):
+        """Solve on the current contents of the input arrays; the step lands in :attr:`x`."""
+        for i, r in enumerate(self._res):
+            self._buf.set_res(i, r)
+        self._trigger()
+
+    def stats(self):
+        """The solver's statistics of the last solve (``iter_count``, ``return_status``...)."""
+        return self._buf.stats()
 
 
 class RealTimeIteration:
@@ -205,51 +216,104 @@ class RealTimeIteration:
         self._lba = np.where(sign > 0, o.lbg[order], -o.ubg[order])
         self._uba = np.where(sign > 0, o.ubg[order], -o.lbg[order])
         gq = ca.vertcat(*[sign[j] * g[int(i)] for j, i in enumerate(order)]) if ng else ca.SX(0, 1)
-        mu = ca.SX.sym("mu")
-        H = ca.hessian(self._gauss_newton_cost(f, z, p), z)[0] + mu * ca.SX.eye(n)
+        self._mu = np.full(n, damping)
+        self._build_qp(z, p, f, g, gq, qp_solver, qp_options)
+        self._build_shift()
+        self._build_check(z, p, f, g)
+
+    def _build_qp(self, z, p, f, g, gq, qp_solver, qp_options):
+        """The QP of one SQP step: its data in one Function, solved in place by the conic.
+
+        ``rti_prep(z, p, mu)`` returns every QP input at the linearisation point z
+        (``mu``: the damping of each variable); its output arrays are the conic's
+        input arrays, so a step is two evaluations and no copy.  The two are not
+        composed into one MX Function: calling the HPIPM conic from an MX graph
+        segfaults in CasADi 3.8.2.
+        """
+        o, n = self.mpc.ocp, z.numel()
+        mu = ca.SX.sym("mu", n)
+        H = ca.hessian(self._gauss_newton_cost(f, z, p), z)[0] + ca.diag(mu)
         J = ca.jacobian(gq, z)
-        gb = g[self._brow.tolist()] if self._brow.size else ca.SX(0, 1)
-        lin = ca.Function("rti_lin", [z, p, mu], [H, ca.gradient(f, z), J, gq, gb])
+        big = 1e8  # HPIPM replaces infinities by its own 1e8 as well
+        lbx = ca.DM(np.maximum(o.lbx, -big)) - z
+        ubx = ca.DM(np.minimum(o.ubx, big)) - z
+        for i, c, a, lo, hi in zip(self._brow, self._bcol, self._bcoef, self._blo, self._bhi):
+            c = int(c)  # lb <= g_i + a dz_c <= ub, a row that became a bound
+            lbx[c] = ca.fmax(lbx[c], (lo - g[int(i)]) / a)
+            ubx[c] = ca.fmin(ubx[c], (hi - g[int(i)]) / a)
+        names = ["h", "g", "a", "lba", "uba", "lbx", "ubx"]
+        prep = ca.Function("rti_prep", [z, p, mu],
+                           [H, ca.gradient(f, z), J, ca.DM(self._lba) - gq, ca.DM(self._uba) - gq, lbx, ubx],
+                           ["z", "p", "mu"], names)
         opts = {"print_time": False, "error_on_fail": False}
         if qp_solver == "hpipm":
             opts["hpipm"] = {"mode": "speed_abs", **(qp_options or {})}
             opts["print_problem"] = False
         elif qp_options:
             opts.update(qp_options)
-        big = 1e8  # HPIPM replaces infinities by its own 1e8 as well
         qp = ca.conic("rti_qp", qp_solver, {"h": H.sparsity(), "a": J.sparsity()}, opts)
-        # The SQP steps are composed here, not inside one MX Function: calling the
-        # HPIPM conic from an MX graph segfaults in CasADi 3.8.2 (its direct and
-        # buffered evaluations work).
-        from .._casadi import Buffered as _Buffered
+        self._prep_fn, self._qp_fn = prep, qp
+        self._prep = Buffered(prep)
+        self._qp = _ConicBuffer(qp, self._prep.outputs)
 
-        self._lbx = np.maximum(o.lbx, -big)
-        self._ubx = np.minimum(o.ubx, big)
-        self._lin_fn, self._qp_fn = lin, qp
-        self._lin = _Buffered(lin)
-        self._qp = _FreshBuffered(qp)
-        self._qp_names = list(qp.name_in())
-        self._g_eval = _Buffered(ca.Function("rti_g", [z, p], [g, f]))
-        self._steady = _Buffered(o.xbar)
-        # the rollout in one call: model.function chained N times (the same Function
-        # model.step evaluates, so the same bits; tests/test_rti.py checks it)
-        self._rollout = _Buffered(mpc.model.function.mapaccum("rollout", N))
+    def _build_shift(self):
+        """``rti_shift(z_prev, x0)``: the previous iterate one stage ahead, x_0 = x0."""
+        mpc, o, m = self.mpc, self.mpc.ocp, self.mpc.model
+        N = o.idx_u.shape[0]
+        zp, x0 = ca.SX.sym("z", o.lbx.size), ca.SX.sym("x0", m.nx)
+        xs = [zp[o.idx_x[k].tolist()] for k in range(N + 1)]
+        us = [zp[o.idx_u[k].tolist()] for k in range(N)]
+        xb, ub, _ = o.xbar(zp[o.idx_w[0].tolist()])
+        u_last = ub
+        if mpc.terminal == "ellipsoid":
+            u_last = ub + ca.mtimes(ca.DM(mpc._K), xs[-1] - xb)
+        x_next = m.function(xs[-1], u_last)
+        z = ca.SX(zp)
+        for k, xk in enumerate([x0] + xs[2:] + [x_next]):
+            z[o.idx_x[k].tolist()] = xk
+        for k, uk in enumerate(us[1:] + [u_last]):
+            z[o.idx_u[k].tolist()] = uk
+        self._shift = Buffered(ca.Function("rti_shift", [zp, x0], [z]))
+
+    def _build_check(self, z, p, f, g):
+        """``rti_check(z, x0, p)``: z with its states rolled out from x0, g, f, worst excess.
+
+        The rollout is ``model.function`` chained N times (the Function
+        ``model.step`` evaluates, so the same bits; tests/test_rti.py checks it).
+        ``excess > 0`` when a constraint row misses its tolerance (``terminal_tol``
+        for the terminal rows, 1e-6 for the others and the bounds; the terminal
+        state is checked through its rows).
+        """
+        o, m = self.mpc.ocp, self.mpc.model
+        N, n = o.idx_u.shape[0], z.numel()
+        zm, x0, pm = ca.MX.sym("z", n), ca.MX.sym("x0", m.nx), ca.MX.sym("p", p.numel())
+        us = ca.reshape(zm[o.idx_u.ravel().tolist()], m.nu, N)    # column k = u_k
+        tail = m.function.mapaccum("rollout", N)(x0, us)           # column k = x_{k+1}
+        parts = [x0, ca.vec(tail), zm[np.concatenate([o.idx_w.ravel(), o.idx_u.ravel()]).tolist()]]
+        where = np.concatenate([o.idx_x.ravel(), o.idx_w.ravel(), o.idx_u.ravel()])
+        zr = ca.vertcat(*parts)[np.argsort(where).tolist()]
+        gr, fr = ca.Function("rti_g", [z, p], [g, f])(zr, pm)
+        tol = np.where(self._terminal_row, self.terminal_tol, 1e-6)
+        lbx, ubx = o.lbx.copy(), o.ubx.copy()
+        lbx[o.idx_x[-1]], ubx[o.idx_x[-1]] = -np.inf, np.inf
+        excess = ca.fmax(ca.mmax(ca.fmax(gr - ca.DM(o.ubg), ca.DM(o.lbg) - gr) - ca.DM(tol)) if o.lbg.size else -1.0,
+                         ca.mmax(ca.fmax(zr - ca.DM(ubx), ca.DM(lbx) - zr)) - 1e-6)
+        self._check = Buffered(ca.Function("rti_check", [zm, x0, pm], [zr, gr, fr, excess],
+                                           ["z", "x0", "p"], ["zr", "g", "f", "excess"]))
 
     def _sqp(self, z, p):
         """``sqp_steps`` damped Gauss-Newton SQP steps from z."""
         z = z.copy()
+        prep, qp = self._prep, self._qp
+        prep.inputs["p"][:] = p
+        prep.inputs["mu"][:] = self._mu
+        zin, dz = prep.inputs["z"], qp.x
         for _ in range(self.sqp_steps):
-            H, grad, J, gq, gb = self._lin(z, p, self.damping)
-            lbx, ubx = self._lbx - z, self._ubx - z
-            if gb.size:  # lb <= g_i + a dz_col <= ub
-                c = self._bcol
-                lbx[c] = np.maximum(lbx[c], (self._blo - gb) / self._bcoef)
-                ubx[c] = np.minimum(ubx[c], (self._bhi - gb) / self._bcoef)
-            args = {"h": H, "g": grad, "a": J, "lba": self._lba - gq, "uba": self._uba - gq,
-                    "lbx": lbx, "ubx": ubx}
-            (dz, *_) = self._qp(*[args.get(k, 0.0) for k in self._qp_names])
+            zin[:] = z
+            prep.run()
+            qp.run()
             z += dz
-        self._last_step = float(np.max(np.abs(dz))) if self.sqp_steps else 0.0
+        self._last_step = float(np.max(np.abs(dz)))
         return z
 
     def _gauss_newton_cost(self, f, z, p):
@@ -282,44 +346,32 @@ class RealTimeIteration:
 
     def _guess(self, x0, warm_start):
         """Linearisation point: the previous SQP iterate (or plan) shifted one stage."""
-        mpc, o = self.mpc, self.mpc.ocp
         zp = getattr(warm_start, "_rti_z", None) if self.keep_iterate else None
         if zp is None:
-            return mpc._initial_guess(x0, warm_start)[0]
-        xs, us, w = zp[o.idx_x], zp[o.idx_u], zp[o.idx_w[0]]
-        xb, ub, _ = self._steady(w)
-        u_last = mpc._terminal_law(xs[-1], xb, ub)
-        z = zp.copy()
-        z[o.idx_x] = np.vstack([x0, xs[2:], mpc._step_eval(xs[-1], u_last)[0]])
-        z[o.idx_u] = np.vstack([us[1:], u_last])
-        return z
+            return self.mpc._initial_guess(x0, warm_start)[0]
+        return self._shift(zp, x0)[0]
 
     def _verify(self, z, x0, p):
         """Roll the plan's inputs out through the true model; (rolled-out z, cost, problem or None)."""
         o, m = self.mpc.ocp, self.mpc.model
-        us = z[o.idx_u]
         if not np.all(np.isfinite(z)):
             return z, np.inf, "non-finite QP step"
-        zr = z.copy()
-        (tail,) = self._rollout(x0, us.ravel())  # (nu, N) and (nx, N), column-major
-        xs = np.vstack([x0, tail.reshape(-1, m.nx)])
-        zr[o.idx_x] = xs
-        g, f = self._g_eval(zr, p)
-        if not (np.all(np.isfinite(xs)) and np.all(np.isfinite(g))):
+        zr, g, f, excess = self._check(z, x0, p)
+        xs, us = zr[o.idx_x], zr[o.idx_u]
+        if not (np.all(np.isfinite(zr)) and np.all(np.isfinite(g))):
             return zr, np.inf, "non-finite rollout"
         # exact: the states of stages 1..N-1 and every input in the true constraints
         worst = max(float(np.max(m.state_violation(xs[1:-1]), initial=0.0)),
                     float(np.max(m.input_violation(us), initial=0.0)))
         if worst > 0.0:
             return zr, f[0], f"rollout violates a state/input constraint by {worst:.2g}"
-        viol = np.maximum(g - o.ubg, o.lbg - g)
-        bviol = np.maximum(zr - o.ubx, o.lbx - zr)
-        bviol[o.idx_x[-1]] = 0.0  # the terminal state is checked through its own rows
-        tol = np.where(self._terminal_row, self.terminal_tol, 1e-6)
-        if np.any(viol > tol) or np.any(bviol > 1e-6):
-            i = int(np.argmax(viol - tol))
-            what = "terminal" if self._terminal_row[i] else "path"
-            return zr, f[0], (f"rollout misses a {what} constraint by {max(viol.max(), bviol.max()):.2g}")
+        if excess[0] > 0.0:
+            viol = np.maximum(g - o.ubg, o.lbg - g)
+            tol = np.where(self._terminal_row, self.terminal_tol, 1e-6)
+            bviol = np.maximum(zr - o.ubx, o.lbx - zr)
+            bviol[o.idx_x[-1]] = 0.0  # the terminal state is checked through its own rows
+            what = "terminal" if viol.size and self._terminal_row[int(np.argmax(viol - tol))] else "path"
+            return zr, f[0], f"rollout misses a {what} constraint by {max(viol.max(initial=0), bviol.max()):.2g}"
         return zr, f[0], None
 
     def solve(self, x0, reference, warm_start=None):
