@@ -88,7 +88,8 @@ class _ConicBuffer:
         self._buf, self._trigger = fn.buffer()
         for i, a in enumerate(self.ins):
             self._buf.set_arg(i, memoryview(a))
-        self.x = self.outs[list(fn.name_out()).index("x")]
+        self.named = dict(zip(fn.name_out(), self.outs))
+        self.x = self.named["x"]
 
     def run(self):
         """Solve on the current contents of the input arrays; the step lands in :attr:`x`."""
@@ -99,6 +100,18 @@ class _ConicBuffer:
     def stats(self):
         """The solver's statistics of the last solve (``iter_count``, ``return_status``...)."""
         return self._buf.stats()
+
+
+def _diagonally_dominant(M):
+    """``M + D``, D diagonal and >= 0, made diagonally dominant: positive semidefinite.
+
+    ``D_ii = max(0, sum_{j != i} |M_ij| - M_ii)`` (Gershgorin's discs of M + D lie in
+    [0, inf)).  For the indefinite 2 x 2 block ``[[0, a], [a, 0]]`` of a dynamics
+    curvature it gives ``[[|a|, a], [a, |a|]]``: the negative eigenvalue clipped to 0,
+    the positive one doubled.  Symbolic and cheap, unlike an eigenvalue projection.
+    """
+    off = ca.sum2(ca.fabs(M)) - ca.fabs(ca.diag(M))
+    return M + ca.diag(ca.fmax(0, off - ca.diag(M)))
 
 
 class RealTimeIteration:
@@ -142,7 +155,18 @@ class RealTimeIteration:
     """
 
     def __init__(self, mpc, sqp_steps=2, damping=10.0, terminal_tol=np.inf, exact_fallback=False,
-                 step_tol=np.inf, qp_solver="hpipm", qp_options=None):
+                 step_tol=np.inf, qp_solver="hpipm", qp_options=None, hessian="gauss-newton", stop_tol=0.0, damping_w=None):
+        if damping_w is not None:
+            damping_w = float(damping_w)
+            if not (np.isfinite(damping_w) and damping_w >= 0):
+                raise ValueError(f"damping_w must be finite and >= 0, got {damping_w}")
+        stop_tol = float(stop_tol)
+        if not stop_tol >= 0:
+            raise ValueError(f"stop_tol must be >= 0, got {stop_tol}")
+        self.stop_tol = stop_tol
+        if hessian not in ("gauss-newton", "convexified"):
+            raise ValueError(f"hessian must be 'gauss-newton' or 'convexified', got {hessian!r}")
+        self.hessian = hessian
         if isinstance(sqp_steps, bool) or not isinstance(sqp_steps, (int, np.integer)) or sqp_steps < 1:
             raise ValueError(f"sqp_steps must be a positive integer, got {sqp_steps!r}")
         damping = float(damping)
@@ -217,7 +241,14 @@ class RealTimeIteration:
         self._uba = np.where(sign > 0, o.ubg[order], -o.lbg[order])
         gq = ca.vertcat(*[sign[j] * g[int(i)] for j, i in enumerate(order)]) if ng else ca.SX(0, 1)
         self._mu = np.full(n, damping)
+        if damping_w is not None:
+            self._mu[o.idx_w.ravel()] = damping_w
+        self._order, self._sign = order, sign
+        self._qgap, self._qstage = gap[order], lo[order]
+        self._lam_perm = self._dual_shift_map()
         self._build_qp(z, p, f, g, gq, qp_solver, qp_options)
+        if self.hessian == "convexified":
+            self._build_dual(z, gq, stage_of)
         self._build_shift()
         self._build_check(z, p, f, g)
 
@@ -231,8 +262,10 @@ class RealTimeIteration:
         segfaults in CasADi 3.8.2.
         """
         o, n = self.mpc.ocp, z.numel()
-        mu = ca.SX.sym("mu", n)
+        mu, lam = ca.SX.sym("mu", n), ca.SX.sym("lam", gq.numel())
         H = ca.hessian(self._gauss_newton_cost(f, z, p), z)[0] + ca.diag(mu)
+        if self.hessian == "convexified":
+            H = H + _diagonally_dominant(ca.hessian(ca.dot(lam, gq), z)[0])
         J = ca.jacobian(gq, z)
         big = 1e8  # HPIPM replaces infinities by its own 1e8 as well
         lbx = ca.DM(np.maximum(o.lbx, -big)) - z
@@ -242,9 +275,9 @@ class RealTimeIteration:
             lbx[c] = ca.fmax(lbx[c], (lo - g[int(i)]) / a)
             ubx[c] = ca.fmin(ubx[c], (hi - g[int(i)]) / a)
         names = ["h", "g", "a", "lba", "uba", "lbx", "ubx"]
-        prep = ca.Function("rti_prep", [z, p, mu],
+        prep = ca.Function("rti_prep", [z, p, mu, lam],
                            [H, ca.gradient(f, z), J, ca.DM(self._lba) - gq, ca.DM(self._uba) - gq, lbx, ubx],
-                           ["z", "p", "mu"], names)
+                           ["z", "p", "mu", "lam"], names)
         opts = {"print_time": False, "error_on_fail": False}
         if qp_solver == "hpipm":
             opts["hpipm"] = {"mode": "speed_abs", **(qp_options or {})}
@@ -255,6 +288,54 @@ class RealTimeIteration:
         self._prep_fn, self._qp_fn = prep, qp
         self._prep = Buffered(prep)
         self._qp = _ConicBuffer(qp, self._prep.outputs)
+
+    def _dual_shift_map(self):
+        """Index map moving the QP multipliers one stage ahead (the last stage keeps its own)."""
+        perm = np.arange(self._order.size)
+        N = self.mpc.ocp.idx_u.shape[0]
+        for k in range(N):
+            here = np.flatnonzero(self._qstage == k)
+            nxt = np.flatnonzero(self._qstage == k + 1)
+            if k + 1 < N and here.size == nxt.size:
+                perm[here] = nxt
+        return perm
+
+    def _build_dual(self, z, gq, stage_of):
+        """``rti_dual(h, g, a, x, lam_x, lam_a) -> lam``: the multipliers of the QP's rows.
+
+        HPIPM in ``speed_abs`` mode does not compute the multipliers of the dynamics
+        rows (``lam_a`` is 0 there; computing them, ``comp_dual_sol_eq``, made each QP
+        ~40 % slower).  They follow from the QP's stationarity
+        ``H dz + g + A' lam + lam_x = 0`` by back-substitution: the row of the
+        dynamics of stage k holds exactly one variable of stage k+1 (x_{k+1} or
+        w_{k+1}, coefficient -1), whose stationarity row involves only that row and
+        rows of stage k+1.
+        """
+        n, na = z.numel(), gq.numel()
+        Jsp = ca.jacobian(gq, z).sparsity()
+        Hsp = self._qp_fn.sparsity_in("h")
+        h, gg, a = ca.SX.sym("h", Hsp.nnz()), ca.SX.sym("g", n), ca.SX.sym("a", Jsp.nnz())
+        x, lam_x, lam_a = ca.SX.sym("x", n), ca.SX.sym("lam_x", n), ca.SX.sym("lam_a", na)
+        Hm, Jm = ca.SX(Hsp, h), ca.SX(Jsp, a)
+        r = ca.mtimes(Hm, x) + gg + lam_x
+        rows, cols = (np.asarray(v) for v in Jsp.get_triplet())
+        nz = np.arange(rows.size)
+        lam = [lam_a[i] for i in range(na)]
+        for j in sorted(np.flatnonzero(self._qgap), key=lambda j: -self._qstage[j]):
+            later = cols[(rows == j) & (stage_of[cols] == self._qstage[j] + 1)]
+            if later.size != 1:
+                raise ValueError("hessian='convexified' needs dynamics rows with one next-stage variable each")
+            v = int(later[0])
+            col = nz[cols == v]
+            acc = r[v]
+            for e in col:
+                if rows[e] != j:
+                    acc = acc + a[int(e)] * lam[int(rows[e])]
+            pivot = int(col[rows[col] == j][0])
+            lam[j] = -acc / a[pivot]
+        dual = ca.Function("rti_dual", [h, gg, a, x, lam_x, lam_a], [ca.vertcat(*lam)],
+                           ["h", "g", "a", "x", "lam_x", "lam_a"], ["lam"])
+        self._dual = Buffered(dual)
 
     def _build_shift(self):
         """``rti_shift(z_prev, x0)``: the previous iterate one stage ahead, x_0 = x0."""
@@ -296,25 +377,46 @@ class RealTimeIteration:
         tol = np.where(self._terminal_row, self.terminal_tol, 1e-6)
         lbx, ubx = o.lbx.copy(), o.ubx.copy()
         lbx[o.idx_x[-1]], ubx[o.idx_x[-1]] = -np.inf, np.inf
+        total = ca.sum1(zm) + ca.sum1(zr) + (ca.sum1(gr) if o.lbg.size else 0)  # non-finite if any entry is
         excess = ca.fmax(ca.mmax(ca.fmax(gr - ca.DM(o.ubg), ca.DM(o.lbg) - gr) - ca.DM(tol)) if o.lbg.size else -1.0,
                          ca.mmax(ca.fmax(zr - ca.DM(ubx), ca.DM(lbx) - zr)) - 1e-6)
-        self._check = Buffered(ca.Function("rti_check", [zm, x0, pm], [zr, gr, fr, excess],
-                                           ["z", "x0", "p"], ["zr", "g", "f", "excess"]))
+        self._inner_x, self._all_u = o.idx_x[1:-1].ravel(), o.idx_u.ravel()
+        self._AxT, self._AuT = m.A_x.T, m.A_u.T  # the views Model._residual multiplies by
+        self._check = Buffered(ca.Function("rti_check", [zm, x0, pm], [zr, gr, fr, excess, total],
+                                           ["z", "x0", "p"], ["zr", "g", "f", "excess", "total"]))
 
-    def _sqp(self, z, p):
-        """``sqp_steps`` damped Gauss-Newton SQP steps from z."""
+    def _sqp(self, z, p, lam=None):
+        """``sqp_steps`` damped SQP steps from z (lam: the rows' multipliers, for the
+        convexified Hessian); the new iterate, its multipliers kept in ``_last_lam``."""
         z = z.copy()
         prep, qp = self._prep, self._qp
         prep.inputs["p"][:] = p
         prep.inputs["mu"][:] = self._mu
+        lam_in = prep.inputs["lam"]
+        lam_in[:] = 0.0 if lam is None else lam
         zin, dz = prep.inputs["z"], qp.x
+        self._steps_taken = 0
         for _ in range(self.sqp_steps):
             zin[:] = z
             prep.run()
             qp.run()
             z += dz
-        self._last_step = float(np.max(np.abs(dz)))
+            self._steps_taken += 1
+            if self.hessian == "convexified":
+                lam_in[:] = self._multipliers()
+            self._last_step = float(np.max(np.abs(dz)))
+            if self._last_step <= self.stop_tol:
+                break
+        self._last_lam = lam_in.copy()
         return z
+
+    def _multipliers(self):
+        """The multipliers of the QP just solved (dynamics rows by back-substitution)."""
+        d, po, qo = self._dual.inputs, self._prep.outputs, self._qp.named
+        d["h"][:], d["g"][:], d["a"][:] = po["h"], po["g"], po["a"]
+        d["x"][:], d["lam_x"][:], d["lam_a"][:] = qo["x"], qo["lam_x"], qo["lam_a"]
+        self._dual.run()
+        return self._dual.outputs["lam"]
 
     def _gauss_newton_cost(self, f, z, p):
         """The cost whose Hessian the QP uses.
@@ -351,28 +453,42 @@ class RealTimeIteration:
             return self.mpc._initial_guess(x0, warm_start)[0]
         return self._shift(zp, x0)[0]
 
+    def _guess_multipliers(self, warm_start):
+        """The previous solve's QP multipliers shifted one stage (the NLP's, signed as
+        the QP's rows, after a full solve), or None."""
+        if self.hessian != "convexified":
+            return None
+        lam = getattr(warm_start, "_rti_lam", None)
+        if lam is None and warm_start.lam_g is not None:
+            lam = self._sign * warm_start.lam_g[self._order]
+        return None if lam is None else lam[self._lam_perm]
+
     def _verify(self, z, x0, p):
         """Roll the plan's inputs out through the true model; (rolled-out z, cost, problem or None)."""
         o, m = self.mpc.ocp, self.mpc.model
-        if not np.all(np.isfinite(z)):
-            return z, np.inf, "non-finite QP step"
-        zr, g, f, excess = self._check(z, x0, p)
-        xs, us = zr[o.idx_x], zr[o.idx_u]
-        if not (np.all(np.isfinite(zr)) and np.all(np.isfinite(g))):
-            return zr, np.inf, "non-finite rollout"
-        # exact: the states of stages 1..N-1 and every input in the true constraints
-        worst = max(float(np.max(m.state_violation(xs[1:-1]), initial=0.0)),
-                    float(np.max(m.input_violation(us), initial=0.0)))
+        c = self._check
+        c.inputs["z"][:], c.inputs["x0"][:], c.inputs["p"][:] = z, x0, p
+        c.run()
+        out = c.outputs
+        zr, g, f, excess = out["zr"].copy(), out["g"], out["f"][0], out["excess"][0]
+        if not np.isfinite(out["total"][0]):
+            what = "QP step" if not np.all(np.isfinite(z)) else "rollout"
+            return zr, np.inf, f"non-finite {what}"
+        # exact: the states of stages 1..N-1 and every input in the true constraints,
+        # the residual A v - b of Model.state_violation / input_violation
+        xs, us = zr[self._inner_x].reshape(-1, m.nx), zr[self._all_u].reshape(-1, m.nu)
+        worst = max(float(np.max(xs @ self._AxT - m.b_x, initial=0.0)),
+                    float(np.max(us @ self._AuT - m.b_u, initial=0.0)))
         if worst > 0.0:
-            return zr, f[0], f"rollout violates a state/input constraint by {worst:.2g}"
-        if excess[0] > 0.0:
+            return zr, f, f"rollout violates a state/input constraint by {worst:.2g}"
+        if excess > 0.0:
             viol = np.maximum(g - o.ubg, o.lbg - g)
             tol = np.where(self._terminal_row, self.terminal_tol, 1e-6)
             bviol = np.maximum(zr - o.ubx, o.lbx - zr)
             bviol[o.idx_x[-1]] = 0.0  # the terminal state is checked through its own rows
             what = "terminal" if viol.size and self._terminal_row[int(np.argmax(viol - tol))] else "path"
-            return zr, f[0], f"rollout misses a {what} constraint by {max(viol.max(initial=0), bviol.max()):.2g}"
-        return zr, f[0], None
+            return zr, f, f"rollout misses a {what} constraint by {max(viol.max(initial=0), bviol.max()):.2g}"
+        return zr, f, None
 
     def solve(self, x0, reference, warm_start=None):
         """One real-time solve of problem (4); same contract as :meth:`TrackingMPC.solve`.
@@ -402,12 +518,12 @@ class RealTimeIteration:
             return mpc.solve(x0, reference)
         t0 = time.perf_counter()
         p = np.concatenate([x0, reference])
-        z = self._sqp(self._guess(x0, warm_start), p)
+        z = self._sqp(self._guess(x0, warm_start), p, self._guess_multipliers(warm_start))
         zr, cost, problem = self._verify(z, x0, p)
         if problem is None and self._last_step > self.step_tol:
             problem = f"SQP step {self._last_step:.2g} > step_tol"
         elapsed = time.perf_counter() - t0
-        word = f"rti: {self.sqp_steps} SQP step(s)"
+        word = f"rti: {self._steps_taken} SQP step(s)"
         if problem is not None and self.exact_fallback:
             # an exact solve of the NLP backend instead of the shifted plan
             rti, mpc._rti = mpc._rti, None
@@ -417,13 +533,13 @@ class RealTimeIteration:
                 mpc._rti = rti
             sol.status = f"{word} -> rejected: {problem}; exact: {sol.status}"
             sol.solve_time += elapsed
-            sol.iterations += self.sqp_steps
+            sol.iterations += self._steps_taken
             return sol
         if problem is not None:
             sol = mpc._fallback(x0, reference, warm_start, f"{word} -> rejected: {problem}",
-                                elapsed, self.sqp_steps)
+                                elapsed, self._steps_taken)
         else:
             sol = mpc._unpack(zr, x0, reference, None, None, word, float(cost))
-            sol.solve_time, sol.iterations = elapsed, self.sqp_steps
-        sol._rti_z = z
+            sol.solve_time, sol.iterations = elapsed, self._steps_taken
+        sol._rti_z, sol._rti_lam = z, self._last_lam
         return sol
