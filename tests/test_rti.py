@@ -79,7 +79,7 @@ def test_a_plan_that_breaks_a_constraint_is_not_applied(mpc, solved, monkeypatch
     x1 = mpc.model.step(x0, sol.u0)
     o = mpc.ocp
 
-    def reckless(z, p):
+    def reckless(z, p, lam=None):
         z = z.copy()
         z[o.idx_u[:, 0]] = 1.0  # full speed ahead for the whole horizon: out of the unit square
         return z
@@ -141,3 +141,79 @@ def test_exact_fallback_reaches_the_exact_end(setup):
     accepted = sum(s.startswith("rti") and "exact" not in s for s in statuses)
     assert 0 < accepted < statuses.size  # both kinds of solve happened
     assert setup.model.with_region(setup.region).state_violation(res.states).max() == 0.0
+
+
+def test_the_conic_buffer_solves_every_qp_not_only_the_first(mpc, solved):
+    # CasADi 3.8.2: a second evaluation through one FunctionBuffer left the result
+    # unwritten; _ConicBuffer re-binds its outputs, so each solve equals a fresh call
+    import casadi as ca
+
+    x0, ref, sol = solved
+    rti = mpc._rti
+    prep, qp = rti._prep, rti._qp
+    x1 = mpc.model.step(x0, sol.u0)
+    z = rti._guess(x1, sol)
+    prep.inputs["p"][:] = np.concatenate([x1, ref])
+    prep.inputs["mu"][:] = rti._mu
+    for _ in range(3):
+        prep.inputs["z"][:] = z
+        prep.run()
+        qp.run()
+        fresh = rti._qp_fn(**{k: ca.DM(rti._qp_fn.sparsity_in(k), v) for k, v in prep.outputs.items()})
+        np.testing.assert_allclose(qp.x, np.asarray(fresh["x"]).ravel(), rtol=0, atol=1e-12)
+        z = z + qp.x
+
+
+@pytest.fixture(scope="module")
+def convexified(setup):
+    model = setup.model.with_region(setup.region)
+    opts = {**PAPER_MPC_OPTIONS, "solver_options": {**PAPER_MPC_OPTIONS["solver_options"],
+                                                    "rti.hessian": "convexified", "rti.damping": 3.0,
+                                                    "rti.damping_w": 1.0}}
+    return mpcc.TrackingMPC(model, horizon=N, backend="rti", **opts), opts
+
+
+def test_the_multipliers_of_the_dynamics_are_recovered_exactly(convexified, solved):
+    # at a KKT point of (4), the QP step is ~0 and its multipliers, dynamics rows
+    # recovered by back-substitution, are the NLP's
+    mpc, _ = convexified
+    x0, ref, _ = solved
+    sol = mpc.solve(x0, ref)
+    rti, o = mpc._rti, mpc.ocp
+    z = np.zeros(o.lbx.size)
+    z[o.idx_x], z[o.idx_u], z[o.idx_w] = sol.x_pred, sol.u_pred, sol.w
+    lam_nlp = rti._sign * sol.lam_g[rti._order]
+    step = rti._sqp(z, np.concatenate([x0, ref]), lam_nlp) - z
+    assert np.abs(step).max() < 1e-4
+    np.testing.assert_allclose(rti._last_lam, lam_nlp, rtol=0, atol=1e-3 * np.abs(lam_nlp).max())
+
+
+def test_convexified_closed_loop_reaches_the_grid_safely(setup, convexified):
+    _, opts = convexified
+    res = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=100, horizon=N,
+                             backend="rti", progress=False, **opts)
+    m = setup.model.with_region(setup.region)
+    assert m.state_violation(res.states).max() == 0.0
+    assert m.input_violation(res.inputs).max() == 0.0
+    grid = np.asarray(setup.optimal_positions)
+    d = np.linalg.norm(res.positions[-1][:, None] - grid[None], axis=2).min(axis=1)
+    # measured 0.0058 and 1.00018 x 1/24 (a narrow point: damping 2 or 4 miss, see mpcc.control.rti)
+    assert d.max() <= 0.01 and res.costs[-1] <= 1.002 * setup.optimal_cost
+
+
+def test_stop_tol_ends_the_steps_early(mpc, solved, monkeypatch):
+    x0, ref, sol = solved
+    monkeypatch.setattr(mpc._rti, "stop_tol", 1e9)
+    nxt = mpc.solve(mpc.model.step(x0, sol.u0), ref, warm_start=sol)
+    assert nxt.status.startswith("rti: 1 SQP step(s)") and nxt.iterations == 1
+
+
+def test_new_rti_arguments_are_checked(mpc):
+    from mpcc.control.rti import RealTimeIteration
+
+    with pytest.raises(ValueError, match="hessian"):
+        RealTimeIteration(mpc, hessian="exact")
+    with pytest.raises(ValueError, match="stop_tol"):
+        RealTimeIteration(mpc, stop_tol=-1.0)
+    with pytest.raises(ValueError, match="damping_w"):
+        RealTimeIteration(mpc, damping_w=-1.0)

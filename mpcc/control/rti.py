@@ -184,6 +184,7 @@ class RealTimeIteration:
             raise ValueError(f"step_tol must be positive, got {step_tol}")
         self.step_tol = step_tol
         self.keep_iterate = True
+        self._steps_taken, self._last_step, self._last_lam = 0, 0.0, None  # of the last _sqp
         self.mpc = mpc
         self.sqp_steps = int(sqp_steps)
         self.damping = damping
