@@ -288,6 +288,7 @@ def run(quick=None):
     if "rti" in rep:
         r = rep["rti"]
         targets["12_rti_paper"] = {
+            "measured": r["solve_ms"]["median"], "target": "0.3 ms, H <= 1.002/24, grid <= 0.01",
             "solve_median_ms": r["solve_ms"]["median"], "solve_p95_ms": r["solve_ms"]["p95"],
             "target_solve_ms": 0.3, "final_cost_over_optimum": r["final_cost_over_optimum"],
             "target_cost": 1.002, "max_distance_to_grid": r["max_distance_to_grid"], "target_grid": 0.01,
