@@ -8,9 +8,16 @@ CasADi), with
 
 * a Gauss-Newton Hessian: the Hessian of the cost (5) alone, without the
   curvature of the dynamics (convex for the models of this package, whose
-  steady-state maps are affine), plus
-* Levenberg-Marquardt damping ``damping * I``, which keeps the step short where the
-  linearisation is poor.
+  steady-state maps are affine), or, with ``hessian="convexified"``, plus that
+  curvature weighted by the multipliers of the previous QP and made positive
+  semidefinite (diagonal dominance), and
+* Levenberg-Marquardt damping ``damping * I`` (``damping_w`` on the steady-state
+  variables w, if given), which keeps the step short where the linearisation is
+  poor.
+
+The data of each QP come from one CasADi Function whose output arrays are the
+QP solver's input arrays; the rollout and every check of a plan are one more
+call.
 
 A fixed point of such steps is a KKT point of (4) (the Hessian only changes the
 path, not the fixed point), so in closed loop the plan keeps converging from
@@ -29,30 +36,50 @@ TrackingMPC's NLP backend.
 
 What it gives up, measured (``benchmarks/bench_speed.py``, ``reproduction``;
 paper's problem, N = 20, defaults: 2 SQP steps, damping 10; 2-core machine
-shared with other jobs, load ~9, 2026-12-15):
+shared with other jobs; end figures are deterministic, timings from one process
+with the variants interleaved, load ~1.1, 2026-12-15, unless said otherwise):
 
 * **The terminal constraint's guarantee.**  x_N = x_bar holds only to first
   order: the rolled-out plans end a median 1e-3 (p95 0.021, max 0.066) from
-  their artificial reference.  Checking it (``terminal_tol``) rejects most steps
-  after a reference update: with 1e-2 the fleet stalls at 1.35 x the optimal H.
-  Recursive feasibility, and with it the proof of Proposition 1's premises, is
-  therefore not inherited from the exact MPC; every applied state and input
-  still meets its constraints exactly (checked on the rollout, and tested).
+  their artificial reference (load ~9 run).  Checking it (``terminal_tol``)
+  rejects most steps after a reference update: with 1e-2 the fleet stalls at
+  1.35 x the optimal H.  Recursive feasibility, and with it the proof of
+  Proposition 1's premises, is therefore not inherited from the exact MPC; every
+  applied state and input still meets its constraints exactly (checked on the
+  rollout, and tested).
 * **Optimality of each plan.**  The plan's cost (5) is a median 19 x (p95 144 x)
-  the cost of an exact solve of the same problem: the plan lags the optimum
-  after every reference move, because Gauss-Newton SQP converges slowly here
-  (the heading gain Ts/L = 20 makes the dropped constraint curvature dominate;
-  from the exact optimum the step is a fixed point to 1e-6, but a perturbed
-  iterate is not pulled back within 100 steps).
-* **The end of the closed loop.**  H(100) = 1.0019 x 1/24 (target 1.002: met)
-  but the robots are up to 0.0165 from their grid centres (target 0.01: missed);
-  fatrop and IPOPT reach 1.000005 x and 0.0009.  One SQP step per iteration:
-  1.085 x and 0.128.  On the general case (irregular hexagon, Gaussian mixture,
-  300 iterations) the fleet stalls far from Lloyd's (H 1.42 x), so RTI is not a
-  default anywhere.
-* **Speed.**  A warm solve is 0.46 ms median (fatrop 0.57 ms, IPOPT 12.7 ms in
-  the same loaded run): each HPIPM QP costs ~0.2-0.3 ms through CasADi's conic
-  interface, so the 0.3 ms goal is missed with 2 steps.
+  the cost of an exact solve of the same problem (load ~9 run): the plan lags the
+  optimum after every reference move.  With the Gauss-Newton Hessian the SQP
+  step converges slowly even locally (from the optimum perturbed by 1e-3: error
+  2.2e-3 -> 1.3e-3 in 30 steps), because the dropped curvature of the dynamics
+  (heading gain Ts/L = 20, multipliers ~50 from the exact-penalty target cost)
+  dwarfs the cost's (Q = 0.01 on heading, R = 0.1).  ``hessian="convexified"``
+  keeps that curvature (made positive semidefinite by diagonal dominance):
+  locally 1.3e-3 -> 1e-6 in 30 steps at damping 0.01; from 1e-2 no variant
+  converges without a globalisation, which this scheme does not have.
+* **The end of the closed loop.**  Defaults: H(100) = 1.0019 x 1/24 (target
+  1.002: met) but the robots are up to 0.0165 from their grid centres (target
+  0.01: missed); fatrop and IPOPT reach 1.000005 x and 0.0009.
+  ``hessian="convexified", damping=3, damping_w=1``: H(100) = 1.00018 x, grid
+  distance 0.0058 (both met; 7 of 396 steps rejected), but this is a narrow
+  point of a closed loop that is chaotic in these settings (the gate of
+  Algorithm 1 turns small differences into different reference updates):
+  damping 2 or 4 give 1.030 / 0.071 and 1.063 / 0.118, damping_w 0.5 or 2 give
+  1.00016 / 0.0055 and 1.0031 / 0.024.  Likewise for the default Hessian: 3 SQP
+  steps 1.0020 / 0.019, 4 steps 1.021 / 0.064, 1 step 1.085 / 0.128; stopping
+  early (``stop_tol`` 1e-3 / 1e-2) 1.0027 / 0.025 and 1.034 / 0.078; looser
+  HPIPM tolerances (1e-3) 1.024 / 0.086.  On the general case (irregular
+  hexagon, Gaussian mixture, 300 iterations) the default stalls far from
+  Lloyd's (H 1.42 x, earlier run), so RTI is not a default anywhere.
+* **Speed.**  A warm solve is 0.350 ms median (p95 0.53; 0.325 at load ~0.3),
+  against 0.475 ms for the previous implementation in the same process (same
+  bits: identical closed loop); convexified 0.40 ms (its QPs take more HPIPM
+  iterations).  Where it goes (one warm solve, quiet): each HPIPM QP ~55 us
+  fixed (its workspaces are allocated per call inside CasADi's interface) plus
+  ~28 us per interior-point iteration (median 3), the QP data ~7 us, the
+  rollout check ~22 us, the shift ~2.5 us.  So two QPs alone are ~0.28 ms and the
+  0.3 ms goal is missed with 2 steps; 1 step is 0.22-0.27 ms but ends worse
+  (above).
 """
 
 from __future__ import annotations
@@ -123,7 +150,7 @@ class RealTimeIteration:
         The controller whose transcription (``mpc.ocp``) is solved; its NLP
         backend serves the cold start.
     sqp_steps : int
-        SQP steps per solve (default 2).
+        SQP steps per solve (default 2; fewer with ``stop_tol``).
     damping : float
         Levenberg-Marquardt damping added to the Hessian (default 10).
     terminal_tol : float
@@ -152,6 +179,19 @@ class RealTimeIteration:
         structure-blind alternative).
     qp_options : dict, optional
         Options of the QP plugin (default for HPIPM: ``mode = "speed_abs"``).
+    hessian : {"gauss-newton", "convexified"}
+        The QP's Hessian (default ``"gauss-newton"``): the cost's alone, or with the
+        curvature of the constraints weighted by the multipliers (those of the
+        previous QP, the dynamics rows' recovered by back-substitution, shifted
+        one stage between solves), made positive semidefinite by adding
+        ``max(0, sum_j |M_ij| - M_ii)`` to each diagonal entry.  Measured on the
+        paper's problem: much faster local convergence, but the closed loop's end
+        depends sharply on the damping (see the module notes).
+    stop_tol : float
+        Stop the SQP steps of a solve once a step moved the iterate by at most
+        this (max norm; default 0: always ``sqp_steps`` steps).
+    damping_w : float, optional
+        Damping of the steady-state variables w (default: ``damping``).
     """
 
     def __init__(self, mpc, sqp_steps=2, damping=10.0, terminal_tol=np.inf, exact_fallback=False,
@@ -317,7 +357,7 @@ class RealTimeIteration:
         Hsp = self._qp_fn.sparsity_in("h")
         h, gg, a = ca.SX.sym("h", Hsp.nnz()), ca.SX.sym("g", n), ca.SX.sym("a", Jsp.nnz())
         x, lam_x, lam_a = ca.SX.sym("x", n), ca.SX.sym("lam_x", n), ca.SX.sym("lam_a", na)
-        Hm, Jm = ca.SX(Hsp, h), ca.SX(Jsp, a)
+        Hm = ca.SX(Hsp, h)
         r = ca.mtimes(Hm, x) + gg + lam_x
         rows, cols = (np.asarray(v) for v in Jsp.get_triplet())
         nz = np.arange(rows.size)
