@@ -67,8 +67,9 @@ def test_warm_solves_take_the_fixed_sqp_steps(setup, mpc, solved):
     x0, ref, sol = solved
     x1 = mpc.model.step(x0, sol.u0)
     nxt = mpc.solve(x1, ref, warm_start=sol)
-    assert nxt.status.startswith("rti: 2 SQP step(s)"), nxt.status
-    assert nxt.iterations == 2 and nxt.success and not nxt.fallback
+    steps = mpc._rti.sqp_steps
+    assert nxt.status.startswith(f"rti: {steps} SQP step(s)"), nxt.status
+    assert nxt.iterations == steps and nxt.success and not nxt.fallback
     # the returned plan is the exact rollout of its inputs from x1
     np.testing.assert_array_equal(nxt.x_pred, mpc.model.simulate(x1, nxt.u_pred))
     assert mpc.model.state_violation(nxt.x_pred[1:-1]).max() == 0.0
@@ -101,8 +102,14 @@ def test_closed_loop_reaches_the_paper_optimum_safely(setup):
     for k in range(res.iterations):
         for i in range(res.n_robots):
             np.testing.assert_array_equal(res.states[k + 1, i], m.step(res.states[k, i], res.inputs[k, i]))
-    # measured 1.0019 x 1/24 (what the real-time iteration gives up: see mpcc.control.rti)
-    assert res.costs[-1] <= 1.005 * setup.optimal_cost
+    # the goal of issue 12: every robot within 0.01 of its grid centre, H(100) <= 1.002 x 1/24
+    # (measured 0.0020 and 1.00003 x; see mpcc.control.rti)
+    grid = np.asarray(setup.optimal_positions)
+    d = np.linalg.norm(res.positions[-1][:, None] - grid[None], axis=2).min(axis=1)
+    assert d.max() <= 0.01 and res.costs[-1] <= 1.002 * setup.optimal_cost
+    # most solves are real-time steps; the exact ones are those whose plan lagged (measured 39 of 396)
+    exact = sum("exact solve" in s for s in res.statuses[1:].ravel())
+    assert 0 < exact < 0.2 * res.statuses[1:].size
 
 
 def test_workers_carry_the_sqp_iterate(setup):
@@ -169,7 +176,8 @@ def convexified(setup):
     model = setup.model.with_region(setup.region)
     opts = {**PAPER_MPC_OPTIONS, "solver_options": {**PAPER_MPC_OPTIONS["solver_options"],
                                                     "rti.hessian": "convexified", "rti.damping": 3.0,
-                                                    "rti.damping_w": 1.0}}
+                                                    "rti.damping_w": 1.0, "rti.sqp_steps": 2,
+                                                    "rti.lag_ratio": 0.0}}
     return mpcc.TrackingMPC(model, horizon=N, backend="rti", **opts), opts
 
 
@@ -204,6 +212,7 @@ def test_convexified_closed_loop_reaches_the_grid_safely(setup, convexified):
 def test_stop_tol_ends_the_steps_early(mpc, solved, monkeypatch):
     x0, ref, sol = solved
     monkeypatch.setattr(mpc._rti, "stop_tol", 1e9)
+    monkeypatch.setattr(mpc._rti, "sqp_steps", 3)
     nxt = mpc.solve(mpc.model.step(x0, sol.u0), ref, warm_start=sol)
     assert nxt.status.startswith("rti: 1 SQP step(s)") and nxt.iterations == 1
 
@@ -217,3 +226,21 @@ def test_new_rti_arguments_are_checked(mpc):
         RealTimeIteration(mpc, stop_tol=-1.0)
     with pytest.raises(ValueError, match="damping_w"):
         RealTimeIteration(mpc, damping_w=-1.0)
+    with pytest.raises(ValueError, match="lag_ratio"):
+        RealTimeIteration(mpc, lag_ratio=-0.5)
+
+
+def test_a_plan_that_lags_its_reference_is_replaced_by_an_exact_solve(setup, mpc):
+    # a robot parked on its artificial reference with the reference 0.3 away: the
+    # stationary point where no input moves a bicycle at rest to first order
+    x0 = np.asarray(setup.x0[1], float)
+    parked = mpc.solve(x0, mpc.model.C @ x0)
+    assert np.linalg.norm(parked.r_bar - mpc.model.C @ x0) < 1e-3
+    far = mpc.model.C @ x0 + np.array([0.0, 0.3])
+    nxt = mpc.solve(x0, far, warm_start=parked)
+    assert nxt.status.startswith("rti: plan lags its reference -> exact solve"), nxt.status
+    assert nxt.success and np.linalg.norm(nxt.r_bar - far) < 1e-3
+    assert mpc.model.state_violation(nxt.x_pred).max() == 0.0
+    # the next real-time step starts from the exact plan
+    x1 = mpc.model.step(x0, nxt.u0)
+    assert mpc.solve(x1, far, warm_start=nxt).status.startswith("rti: 1 SQP step(s)")

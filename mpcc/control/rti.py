@@ -194,8 +194,13 @@ class RealTimeIteration:
         Damping of the steady-state variables w (default: ``damping``).
     """
 
-    def __init__(self, mpc, sqp_steps=2, damping=10.0, terminal_tol=np.inf, exact_fallback=False,
-                 step_tol=np.inf, qp_solver="hpipm", qp_options=None, hessian="gauss-newton", stop_tol=0.0, damping_w=None):
+    def __init__(self, mpc, sqp_steps=1, damping=10.0, terminal_tol=np.inf, exact_fallback=False,
+                 step_tol=np.inf, qp_solver="hpipm", qp_options=None, hessian="gauss-newton", stop_tol=0.0,
+                 damping_w=None, lag_ratio=0.7):
+        lag_ratio = float(lag_ratio)
+        if not (np.isfinite(lag_ratio) and lag_ratio >= 0):
+            raise ValueError(f"lag_ratio must be finite and >= 0, got {lag_ratio}")
+        self.lag_ratio = lag_ratio
         if damping_w is not None:
             damping_w = float(damping_w)
             if not (np.isfinite(damping_w) and damping_w >= 0):
@@ -494,6 +499,31 @@ class RealTimeIteration:
             return self.mpc._initial_guess(x0, warm_start)[0]
         return self._shift(zp, x0)[0]
 
+    def _lagging(self, x0, reference, warm_start):
+        """The previous plan's artificial reference is nearer the robot than ``lag_ratio`` x its
+        distance to the reference (and that distance > 1e-3)."""
+        gap = float(np.linalg.norm(reference - warm_start.r_bar))
+        near = float(np.linalg.norm(warm_start.r_bar - self.mpc.model.C @ x0))
+        return gap > 1e-3 and near < self.lag_ratio * gap
+
+    def _exact_from_wiggle(self, x0, reference, warm_start, p):
+        """An exact solve of the NLP backend from a wiggled start, or None if it fails.
+
+        The wiggle (:meth:`TrackingMPC._perturbed_guess`) leaves the stationary point
+        of a robot at rest beside its reference, where no input moves it to first
+        order; a plain warm start converges back to it.
+        """
+        mpc, o = self.mpc, self.mpc.ocp
+        sol, status, dt, its = mpc._attempt(mpc._perturbed_guess(x0, warm_start.w), None, None, p, x0, reference)
+        if sol is None:
+            return None
+        sol.solve_time, sol.iterations = dt, its
+        sol.status = f"rti: plan lags its reference -> exact solve: {status}"
+        z = np.zeros(o.lbx.size)
+        z[o.idx_x], z[o.idx_u], z[o.idx_w] = sol.x_pred, sol.u_pred, sol.w
+        sol._rti_z, sol._rti_lam = z, None
+        return sol
+
     def _guess_multipliers(self, warm_start):
         """The previous solve's QP multipliers shifted one stage (the NLP's, signed as
         the QP's rows, after a full solve), or None."""
@@ -559,6 +589,10 @@ class RealTimeIteration:
             return mpc.solve(x0, reference)
         t0 = time.perf_counter()
         p = np.concatenate([x0, reference])
+        if self.lag_ratio > 0 and self._lagging(x0, reference, warm_start):
+            sol = self._exact_from_wiggle(x0, reference, warm_start, p)
+            if sol is not None:
+                return sol
         z = self._sqp(self._guess(x0, warm_start), p, self._guess_multipliers(warm_start))
         zr, cost, problem = self._verify(z, x0, p)
         if problem is None and self._last_step > self.step_tol:
