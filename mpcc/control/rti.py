@@ -506,23 +506,14 @@ class RealTimeIteration:
         near = float(np.linalg.norm(warm_start.r_bar - self.mpc.model.C @ x0))
         return gap > 1e-3 and near < self.lag_ratio * gap
 
-    def _exact_from_wiggle(self, x0, reference, warm_start, p):
-        """An exact solve of the NLP backend from a wiggled start, or None if it fails.
-
-        The wiggle (:meth:`TrackingMPC._perturbed_guess`) leaves the stationary point
-        of a robot at rest beside its reference, where no input moves it to first
-        order; a plain warm start converges back to it.
-        """
-        mpc, o = self.mpc, self.mpc.ocp
-        sol, status, dt, its = mpc._attempt(mpc._perturbed_guess(x0, warm_start.w), None, None, p, x0, reference)
-        if sol is None:
-            return None
-        sol.solve_time, sol.iterations = dt, its
-        sol.status = f"rti: plan lags its reference -> exact solve: {status}"
-        z = np.zeros(o.lbx.size)
-        z[o.idx_x], z[o.idx_u], z[o.idx_w] = sol.x_pred, sol.u_pred, sol.w
-        sol._rti_z, sol._rti_lam = z, None
-        return sol
+    def _exact(self, x0, reference, warm_start):
+        """:meth:`TrackingMPC.solve` with its NLP backend (warm start, retries, IPOPT rescue)."""
+        mpc = self.mpc
+        rti, mpc._rti = mpc._rti, None
+        try:
+            return mpc.solve(x0, reference, warm_start=warm_start)
+        finally:
+            mpc._rti = rti
 
     def _guess_multipliers(self, warm_start):
         """The previous solve's QP multipliers shifted one stage (the NLP's, signed as
@@ -590,8 +581,11 @@ class RealTimeIteration:
         t0 = time.perf_counter()
         p = np.concatenate([x0, reference])
         if self.lag_ratio > 0 and self._lagging(x0, reference, warm_start):
-            sol = self._exact_from_wiggle(x0, reference, warm_start, p)
-            if sol is not None:
+            # after a reference update, or parked beside the reference (a bicycle at
+            # rest facing away from it: a stationary point the SQP step cannot leave)
+            sol = self._exact(x0, reference, warm_start)
+            if not sol.fallback:
+                sol.status = f"rti: plan lags its reference -> exact solve: {sol.status}"
                 return sol
         z = self._sqp(self._guess(x0, warm_start), p, self._guess_multipliers(warm_start))
         zr, cost, problem = self._verify(z, x0, p)
@@ -601,11 +595,7 @@ class RealTimeIteration:
         word = f"rti: {self._steps_taken} SQP step(s)"
         if problem is not None and self.exact_fallback:
             # an exact solve of the NLP backend instead of the shifted plan
-            rti, mpc._rti = mpc._rti, None
-            try:
-                sol = mpc.solve(x0, reference, warm_start=warm_start)
-            finally:
-                mpc._rti = rti
+            sol = self._exact(x0, reference, warm_start)
             sol.status = f"{word} -> rejected: {problem}; exact: {sol.status}"
             sol.solve_time += elapsed
             sol.iterations += self._steps_taken
