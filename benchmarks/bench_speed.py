@@ -187,7 +187,7 @@ def _grid_distance(positions, grid):
     return float(d.min(axis=1).max())
 
 
-def reproduction(repeats=3, iterations=100):
+def reproduction(repeats=3, iterations=100, perturbed=0):
     """The paper's problem with each backend, interleaved: wall, per-solve times, end.
 
     For ``rti`` also what it gives up, measured: the closed loop's end (H(100) /
@@ -196,7 +196,9 @@ def reproduction(repeats=3, iterations=100):
     problem (state, reference) by fatrop, else IPOPT (a cold solve can land in
     another local optimum, so ratios below 1 occur), and the distance of the plan's
     final position from its artificial reference (the terminal constraint, which
-    the real-time iteration meets only to first order).
+    the real-time iteration meets only to first order); the number of its solves
+    that were exact (a plan lagging its reference); and, with ``perturbed > 0``,
+    its end from that many perturbed starts.
     """
     from mpcc.control.mpc import available_backends
 
@@ -241,7 +243,25 @@ def reproduction(repeats=3, iterations=100):
         out["rti"]["plan_cost_over_exact"] = _stats(ratios)
         out["rti"]["terminal_position_residual"] = _stats(terminal)
         out["rti"]["exact_backend"] = exact_backend
+        out["rti"]["exact_solves"] = int(sum("exact solve" in st for st in res.statuses[1:].ravel()))
+        if perturbed:
+            out["rti"]["perturbed_starts"] = _perturbed_starts(setup, grid, perturbed, iterations)
     return out
+
+
+def _perturbed_starts(setup, grid, n, iterations):
+    """The rti end from n perturbed starts (positions + 0.02 N(0, 1), seeds 1..n): how robust it is."""
+    ends = []
+    for seed in range(1, n + 1):
+        x0 = np.array(setup.x0, float)
+        rng = np.random.default_rng(seed)
+        x0[:, :2] = np.clip(x0[:, :2] + 0.02 * rng.standard_normal((len(x0), 2)), 0.02, 0.98)
+        res = mpcc.simulate_mpcc(setup.model, x0, setup.region, iterations=iterations, horizon=20,
+                                 backend="rti", progress=False, **copy.deepcopy(PAPER_MPC_OPTIONS))
+        ends.append((float(res.costs[-1] / setup.optimal_cost), _grid_distance(res.positions[-1], grid)))
+    H, d = np.array(ends).T
+    return {"runs": n, "met": int(np.sum((H <= 1.002) & (d <= 0.01))), "final_cost_over_optimum_max": float(H.max()),
+            "max_distance_to_grid_max": float(d.max())}
 
 
 def _plan_z(mpc, res, k, i):
@@ -271,7 +291,7 @@ def run(quick=None):
         out["fleets"] = fleets(sizes=(4, 9), iterations=2)
         out["hexagon"] = hexagon(iterations=2, lloyd_iterations=20)
     else:
-        out["reproduction"] = reproduction(repeats=2, iterations=100)
+        out["reproduction"] = reproduction(repeats=2, iterations=100, perturbed=5)
         out["fleets"] = fleets(sizes=SIZES, iterations=4)
         out["hexagon"] = hexagon(iterations=300)
     out["wall_time_s"] = time.perf_counter() - t0
@@ -292,6 +312,7 @@ def run(quick=None):
             "solve_median_ms": r["solve_ms"]["median"], "solve_p95_ms": r["solve_ms"]["p95"],
             "target_solve_ms": 0.3, "final_cost_over_optimum": r["final_cost_over_optimum"],
             "target_cost": 1.002, "max_distance_to_grid": r["max_distance_to_grid"], "target_grid": 0.01,
+            "exact_solves": r.get("exact_solves"), "perturbed_starts": r.get("perturbed_starts"),
             "baseline": f"{default} solve median {rep[default]['solve_ms']['median']:.3f} ms, same run",
             "met": (not quick) and r["solve_ms"]["median"] <= 0.3 and r["final_cost_over_optimum"] <= 1.002
                    and r["max_distance_to_grid"] <= 0.01}

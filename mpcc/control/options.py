@@ -78,7 +78,8 @@ class MPCOptions:
     """Solver, one of ``BACKENDS`` (``"ipopt"``, ``"fatrop"``, ``"rti"``); a failed fatrop
     solve is retried by IPOPT.  ``"rti"`` takes ``solver_options`` ``"rti.sqp_steps"``,
     ``"rti.damping"``, ``"rti.damping_w"``, ``"rti.hessian"``, ``"rti.stop_tol"``,
-    ``"rti.terminal_tol"``, ``"rti.exact_fallback"``, ``"rti.step_tol"``, ``"rti.qp_options"``
+    ``"rti.lag_ratio"``, ``"rti.terminal_tol"``, ``"rti.exact_fallback"``, ``"rti.step_tol"``,
+    ``"rti.qp_options"``
     (see :class:`mpcc.RealTimeIteration`)."""
     max_solver_iterations: int = None
     """Iteration cap of every solver call (None: 300); small values inject faults."""

@@ -32,54 +32,67 @@ the shifted previous plan (which passed the same check one step earlier), as
 rollout, so predictions are exact model trajectories.
 
 A solve without a warm start (the first one of a robot) is a full solve of the
-TrackingMPC's NLP backend.
+TrackingMPC's NLP backend, and so is a solve whose previous plan lags its
+reference: its artificial reference r_bar nearer the robot than ``lag_ratio``
+(0.7) times its distance to the reference r.  That is the state right after a
+reference update, when the optimal plan changes most and one SQP step from the
+shifted plan is far from it, and the stationary point of a bicycle at rest
+beside its reference (no input moves it to first order, so no SQP step leaves
+it: where the closed loop stalled in the measurements below).  The exact solve is :meth:`TrackingMPC.solve`'s: warm-started from the
+previous plan, with its retries from a perturbed start and its IPOPT rescue.
 
 What it gives up, measured (``benchmarks/bench_speed.py``, ``reproduction``;
-paper's problem, N = 20, defaults: 2 SQP steps, damping 10; 2-core machine
-shared with other jobs; end figures are deterministic, timings from one process
-with the variants interleaved, load ~1.1, 2026-12-15, unless said otherwise):
+paper's problem, N = 20, defaults: 1 SQP step, damping 10, ``lag_ratio`` 0.7;
+2-core machine shared with other jobs, load ~0.6, 2026-12-15; timings from one
+process with the variants interleaved; the end figures are deterministic):
 
-* **The terminal constraint's guarantee.**  x_N = x_bar holds only to first
-  order: the rolled-out plans end a median 1e-3 (p95 0.021, max 0.066) from
-  their artificial reference (load ~9 run).  Checking it (``terminal_tol``)
-  rejects most steps after a reference update: with 1e-2 the fleet stalls at
-  1.35 x the optimal H.  Recursive feasibility, and with it the proof of
-  Proposition 1's premises, is therefore not inherited from the exact MPC; every
-  applied state and input still meets its constraints exactly (checked on the
-  rollout, and tested).
-* **Optimality of each plan.**  The plan's cost (5) is a median 19 x (p95 144 x)
-  the cost of an exact solve of the same problem (load ~9 run): the plan lags the
-  optimum after every reference move.  With the Gauss-Newton Hessian the SQP
-  step converges slowly even locally (from the optimum perturbed by 1e-3: error
+* **Real time in every solve.**  42 of the 396 warm solves are exact solves
+  (plans lagging their reference), so the solve time is 0.187 ms median but
+  2.7 ms p95 and 13 ms max (fatrop alone: 0.53 / 3.2 / 8.2 ms; IPOPT 2.7 / 9.3 /
+  41 ms); the whole reproduction takes 0.39 s (fatrop 0.58 s, IPOPT 1.80 s).
+  With ``lag_ratio=0`` every warm solve is a real-time step (0.32 ms median
+  with 2 steps) but the closed loop stalls (below).
+* **The terminal constraint's guarantee.**  In a real-time step x_N = x_bar
+  holds only to first order: the rolled-out plans end a median 9e-8 (p95 0.002,
+  max 0.029) from their artificial reference.  Checking it (``terminal_tol``)
+  rejects most steps after a reference update (with 1e-2 and the earlier
+  2-step, no-exact-solve settings the fleet stalled at 1.35 x the optimal H).
+  Recursive feasibility, and with it the proof of Proposition 1's premises, is
+  therefore not inherited from the exact MPC; every applied state and input
+  still meets its constraints exactly (checked on the rollout, and tested).
+* **Optimality of each plan.**  The plan's cost (5) is a median 4.5 x (p95 50 x)
+  the cost of an exact solve of the same problem.  The Gauss-Newton step
+  converges slowly even locally (from the optimum perturbed by 1e-3: error
   2.2e-3 -> 1.3e-3 in 30 steps), because the dropped curvature of the dynamics
   (heading gain Ts/L = 20, multipliers ~50 from the exact-penalty target cost)
-  dwarfs the cost's (Q = 0.01 on heading, R = 0.1).  ``hessian="convexified"``
-  keeps that curvature (made positive semidefinite by diagonal dominance):
-  locally 1.3e-3 -> 1e-6 in 30 steps at damping 0.01; from 1e-2 no variant
-  converges without a globalisation, which this scheme does not have.
-* **The end of the closed loop.**  Defaults: H(100) = 1.0019 x 1/24 (target
-  1.002: met) but the robots are up to 0.0165 from their grid centres (target
-  0.01: missed); fatrop and IPOPT reach 1.000005 x and 0.0009.
-  ``hessian="convexified", damping=3, damping_w=1``: H(100) = 1.00018 x, grid
-  distance 0.0058 (both met; 7 of 396 steps rejected), but this is a narrow
-  point of a closed loop that is chaotic in these settings (the gate of
-  Algorithm 1 turns small differences into different reference updates):
-  damping 2 or 4 give 1.030 / 0.071 and 1.063 / 0.118, damping_w 0.5 or 2 give
-  1.00016 / 0.0055 and 1.0031 / 0.024.  Likewise for the default Hessian: 3 SQP
-  steps 1.0020 / 0.019, 4 steps 1.021 / 0.064, 1 step 1.085 / 0.128; stopping
-  early (``stop_tol`` 1e-3 / 1e-2) 1.0027 / 0.025 and 1.034 / 0.078; looser
-  HPIPM tolerances (1e-3) 1.024 / 0.086.  On the general case (irregular
-  hexagon, Gaussian mixture, 300 iterations) the default stalls far from
-  Lloyd's (H 1.42 x, earlier run), so RTI is not a default anywhere.
-* **Speed.**  A warm solve is 0.350 ms median (p95 0.53; 0.325 at load ~0.3),
-  against 0.475 ms for the previous implementation in the same process (same
-  bits: identical closed loop); convexified 0.40 ms (its QPs take more HPIPM
-  iterations).  Where it goes (one warm solve, quiet): each HPIPM QP ~55 us
-  fixed (its workspaces are allocated per call inside CasADi's interface) plus
-  ~28 us per interior-point iteration (median 3), the QP data ~7 us, the
-  rollout check ~22 us, the shift ~2.5 us.  So two QPs alone are ~0.28 ms and the
-  0.3 ms goal is missed with 2 steps; 1 step is 0.22-0.27 ms but ends worse
-  (above).
+  dwarfs the cost's (Q = 0.01 on heading, R = 0.1); far from the optimum the
+  linearisation is poor (a 0.01 reference move: the first step predicts a cost
+  decrease of 6.6 from 1.58, the rollout's cost is 15.9), and neither more steps
+  (10), an Armijo line search on the l1 merit, a descent test against the
+  shifted plan, per-state damping nor the convexified Hessian below made the
+  SQP converge from there (measured with ``lag_ratio=0``, not kept).  ``hessian="convexified"`` keeps
+  the curvature (made positive semidefinite by diagonal dominance): locally
+  1.3e-3 -> 1e-6 in 30 steps at damping 0.01.
+* **The end of the closed loop**, from the paper's start and 11 perturbed ones
+  (positions + 0.02 N(0, 1), seeds 1..11): defaults H(100) = 1.00002 x 1/24,
+  max grid distance 0.0020 (goal 1.002 and 0.01: met), all 12 starts met (H at
+  most 1.0001 x, distance at most 0.0036); fatrop 1.000005 x and 0.0009.
+  ``lag_ratio`` 0.5 or 1.0: 11 of 12 met; 2 SQP steps: 12 of 12, 0.31-0.33 ms.
+  Without exact solves (``lag_ratio=0``) the closed loop is chaotic and mostly
+  stalls: 2 steps (the earlier default) 1.0019 x and 0.0165 from the paper's
+  start but 0 of 6 perturbed starts met (median 1.06 x and 0.11: a robot parks
+  beside its reference); ``hessian="convexified", damping=3, damping_w=1``
+  1.00018 x and 0.0058 from the paper's start, 1 of 6 perturbed; 1 step 1.085 x.
+  Hexagon case (irregular hexagon, Gaussian mixture, 300 iterations, default
+  MPC options): H = 1.0015 x Lloyd's, every robot within 0.0039 of its
+  centroid, 333 of 1794 solves exact (without them: 1.159 x and 0.080).
+* **Speed of a real-time step.**  0.187 ms median with 1 step (2 steps: 0.32 ms,
+  against 0.45 ms for the earlier implementation of the same steps in the same
+  process, same bits).  Where it goes (one warm step, quiet machine): each HPIPM
+  QP ~55 us fixed (its workspaces are allocated per call inside CasADi's
+  interface) plus ~28 us per interior-point iteration (median 3), the QP data
+  ~7 us, the rollout check ~22 us, the shift ~2.5 us.  Looser HPIPM tolerances
+  (1e-3) save ~0.03 ms per step but change the end.
 """
 
 from __future__ import annotations
@@ -150,7 +163,7 @@ class RealTimeIteration:
         The controller whose transcription (``mpc.ocp``) is solved; its NLP
         backend serves the cold start.
     sqp_steps : int
-        SQP steps per solve (default 2; fewer with ``stop_tol``).
+        SQP steps per real-time solve (default 1; fewer with ``stop_tol``).
     damping : float
         Levenberg-Marquardt damping added to the Hessian (default 10).
     terminal_tol : float
@@ -192,6 +205,11 @@ class RealTimeIteration:
         this (max norm; default 0: always ``sqp_steps`` steps).
     damping_w : float, optional
         Damping of the steady-state variables w (default: ``damping``).
+    lag_ratio : float
+        Solve exactly (:meth:`TrackingMPC.solve` with the NLP backend) when the
+        previous plan's artificial reference r_bar is nearer the robot's position
+        than ``lag_ratio`` times its distance to the reference (and that distance
+        exceeds 1e-3); default 0.7, 0 never (see the module notes).
     """
 
     def __init__(self, mpc, sqp_steps=1, damping=10.0, terminal_tol=np.inf, exact_fallback=False,
