@@ -350,8 +350,31 @@ class TrackingMPC:
             return np.concatenate([m.C @ x0, s])
         return np.concatenate([x0, np.zeros(m.nu)])
 
-    def _initial_guess(self, x0, warm_start):
-        """Primal (and dual) initial point: the shifted previous plan, or x0 held."""
+    # The start after a reference jump (issue 12, the tails, see _jump_guess).  Measured
+    # in benchmarks/bench_speed.py (tails): it cuts the median and p95 solver iterations
+    # of those solves but not the max on fatrop, so it is off (the shifted plan as is).
+    _jump_start = False
+
+    def _initial_guess(self, x0, warm_start, reference=None):
+        """Primal (and dual) initial point: the shifted previous plan, or x0 held.
+
+        Parameters
+        ----------
+        x0 : (nx,) ndarray
+            Current state.
+        warm_start : MPCSolution or None
+            The previous solution (None: the robot held at ``x0``).
+        reference : (p,) ndarray, optional
+            The reference of this solve; when it differs from ``warm_start.reference``
+            (a gate update) and ``_jump_start`` is set, the shifted plan is moved
+            towards it (:meth:`_jump_guess`) and the shifted multipliers, which belong
+            to the old reference, are dropped.
+
+        Returns
+        -------
+        z : (n_z,) ndarray
+        lam_g, lam_x : ndarray or None
+        """
         o, N = self.ocp, self.horizon
         z = np.zeros(self.ocp.nlp["x"].numel())
         lam_g = lam_x = None
@@ -369,7 +392,38 @@ class TrackingMPC:
         z[o.idx_x] = xs
         z[o.idx_w] = w
         z[o.idx_u] = us
+        if warm_start is not None and reference is not None and self._jump_start:
+            step = np.asarray(reference, dtype=float) - warm_start.reference
+            if np.any(step):
+                self._jump_guess(z, step)
+                lam_g = lam_x = None
         return z, lam_g, lam_x
+
+    def _jump_guess(self, z, step):
+        """Move a shifted plan ``z`` (in place) by a reference step ``step``.
+
+        The artificial reference (the position part of w) moves by the whole step,
+        the predicted positions by ``k/N`` of it (x_0 stays): the start meets the
+        terminal position constraint ``C x_N = C x_bar(w)`` again and its target
+        cost is that of the old plan.  The positions are the states ``C^T step``
+        moves; for a model without a steady-state map w = (x_bar, u_bar).
+
+        Parameters
+        ----------
+        z : (n_z,) ndarray
+            The NLP's decision vector, changed in place.
+        step : (p,) ndarray
+            New reference minus old.
+        """
+        o, N, m = self.ocp, self.horizon, self.model
+        dq = step @ m.C                      # (nx,) the step in state coordinates
+        dw = np.zeros(o.nw)
+        if m.steady_function is not None:
+            dw[:m.n_pos] = step
+        else:
+            dw[:m.nx] = dq
+        z[o.idx_w] += dw[None, :]
+        z[o.idx_x] += (np.arange(N + 1) / N)[:, None] * dq[None, :]
 
     def _shift(self, sol):
         """The previous plan moved one step ahead, closed with the terminal law."""
@@ -452,7 +506,7 @@ class TrackingMPC:
             raise ValueError("warm_start comes from a TrackingMPC with another model or horizon")
         if self._rti is not None and warm_start is not None:
             return self._rti.solve(x0, reference, warm_start)
-        z0, lam_g, lam_x = self._initial_guess(x0, warm_start)
+        z0, lam_g, lam_x = self._initial_guess(x0, warm_start, reference)
         p = np.concatenate([x0, reference, self._cell_parameters(cell)])
         best, statuses, total_time, total_iter = None, [], 0.0, 0
         sol, status, total_time, total_iter = self._attempt(z0, lam_g, lam_x, p, x0, reference)
