@@ -25,11 +25,16 @@ the machine is small (2 cores) and shared, so medians and ratios are what count.
   irregular hexagon, Gaussian mixture, 300 iterations): ``simulate_mpcc`` with
   today's defaults against the new default path (``workers="auto"``), with the
   end compared to Lloyd's (H within 2 %, every robot within 0.02 of its centroid).
-* ``tails``: solve times right after a reference update in the paper
-  reproduction (p95, max) -- reported, see the note in the output.
+* ``tails``: the solves right after a gate update in the paper reproduction
+  (each backend's own recorded run, replayed), each solved from the old start
+  (the shifted previous plan) and the new one (``TrackingMPC._jump_start``: the
+  plan moved by the reference step), interleaved: iterations and ms (median,
+  p95, max), failures, cost differences (another local optimum), and the closed
+  loop with each start (its end).  Target ``12_tails_<backend>``: the new p95 and
+  max iterations both below the old ones.
 
 ``MPCC_FAST=1`` (or ``--quick``): a smoke test (M = 4, 9, 3 iterations; 3 hexagon
-iterations; a 10-iteration reproduction), figures not comparable with the
+iterations; a 10-iteration reproduction and tails), figures not comparable with the
 targets, every ``met`` false.
 """
 
@@ -259,6 +264,92 @@ def _plan_z(mpc, res, k, i):
     return z, np.concatenate([res.states[k, i], res.references[k, i]])
 
 
+def _after_updates(backend, iterations):
+    """The recorded paper run of ``backend`` and its solves right after a gate update.
+
+    The run is replayed (the recorded states and references, each robot warm-started
+    from its previous replayed solution, the default start) to rebuild the warm start
+    each of those solves had; returns (the run, [(x0, reference, previous plan)]).
+    """
+    setup = paper_setup()
+    res = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=iterations, horizon=20,
+                             backend=backend, progress=False, **copy.deepcopy(PAPER_MPC_OPTIONS))
+    mpc = mpcc.TrackingMPC(setup.model.with_region(setup.region), horizon=20, backend=backend,
+                           **copy.deepcopy(PAPER_MPC_OPTIONS))
+    problems, prev = [], [None] * res.n_robots
+    for k in range(res.iterations):
+        for i in range(res.n_robots):
+            x, r = res.states[k, i], res.references[k, i]
+            if k > 0 and res.updated[k - 1]:
+                problems.append((x, r, prev[i]))
+            prev[i] = mpc.solve(x, r, warm_start=prev[i])
+    return res, problems
+
+
+def _start_stats(rows):
+    """Iterations and ms (median, p95, max) and failures of one start's solves."""
+    a = np.asarray(rows, dtype=float).reshape(-1, 4)
+    return {"iterations": _stats(a[:, 1]), "ms": _stats(a[:, 0]), "failures": int((a[:, 2] == 0).sum())}
+
+
+def tails(iterations=100, repeats=3):
+    """The solves right after a gate update in the paper reproduction, old start against new.
+
+    For each backend, every solve right after a gate update in its recorded
+    paper run (:func:`_after_updates`) is solved from the old start (the shifted
+    previous plan and multipliers, ``TrackingMPC``'s default) and from the new one
+    (``TrackingMPC._jump_start``: the artificial reference moved by the reference
+    step, the predicted positions along the ramp ``k/N`` of it, the multipliers
+    dropped), interleaved problem by problem, ``repeats`` times (ms: the fastest of
+    the repeats; iterations do not vary).  Reported: iterations and ms (median,
+    p95, max), failures, the cost of the new start's optimum minus the old one's
+    (max |difference|, how many differ by more than 1e-6, how many of those are
+    lower), and the closed loop run with each start: its H(iterations), its
+    relative difference and the iterations of its own after-update solves.
+    """
+    from mpcc.control.mpc import TrackingMPC, available_backends
+
+    setup = paper_setup()
+    out = {"iterations": iterations, "repeats": repeats}
+    for b in [b for b in ("ipopt", "fatrop") if b in available_backends()]:
+        res, problems = _after_updates(b, iterations)
+        mpc = TrackingMPC(setup.model.with_region(setup.region), horizon=20, backend=b,
+                          **copy.deepcopy(PAPER_MPC_OPTIONS))
+        rows = {"old": [[np.inf, 0, 1, 0.0] for _ in problems], "new": [[np.inf, 0, 1, 0.0] for _ in problems]}
+        for rep in range(repeats):
+            for j, (x, r, warm) in enumerate(problems):
+                for start in (("old", "new") if (rep + j) % 2 == 0 else ("new", "old")):
+                    mpc._jump_start = start == "new"
+                    sol = mpc.solve(x, r, warm_start=warm)
+                    row = rows[start][j]
+                    row[0] = min(row[0], 1e3 * sol.solve_time)
+                    row[1:] = [sol.iterations, float(sol.success), sol.cost]
+        entry = {"problems": len(problems), **{k: _start_stats(v) for k, v in rows.items()}}
+        dc = np.array([n[3] - o[3] for n, o in zip(rows["new"], rows["old"])])
+        entry["cost_new_minus_old"] = {"max_abs": float(np.abs(dc).max()) if dc.size else 0.0,
+                                       "other_local_optimum": int((np.abs(dc) > 1e-6).sum()),
+                                       "of_which_lower": int((dc < -1e-6).sum())}
+        entry["closed_loop"] = {}
+        for start, run in (("old", res), ("new", None)):
+            if run is None:
+                TrackingMPC._jump_start = True
+                try:
+                    run = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=iterations,
+                                             horizon=20, backend=b, progress=False,
+                                             **copy.deepcopy(PAPER_MPC_OPTIONS))
+                finally:
+                    TrackingMPC._jump_start = False
+            after = np.zeros(run.iterations, bool)
+            after[1:] = run.updated[:-1]
+            entry["closed_loop"][start] = {"final_cost": float(run.costs[-1]),
+                                           "iterations_after_update": _stats(run.solver_iterations[after]),
+                                           "iterations_total": int(run.solver_iterations.sum())}
+        cl = entry["closed_loop"]
+        entry["closed_loop"]["end_rel_difference"] = abs(cl["new"]["final_cost"] / cl["old"]["final_cost"] - 1)
+        out[b] = entry
+    return out
+
+
 def run(quick=None):
     """Issue-12 figures and targets (see the module docstring)."""
     quick = os.environ.get("MPCC_FAST") == "1" if quick is None else bool(quick)
@@ -270,10 +361,12 @@ def run(quick=None):
         out["reproduction"] = reproduction(repeats=1, iterations=10)
         out["fleets"] = fleets(sizes=(4, 9), iterations=2)
         out["hexagon"] = hexagon(iterations=2, lloyd_iterations=20)
+        out["tails"] = tails(iterations=10, repeats=1)
     else:
         out["reproduction"] = reproduction(repeats=2, iterations=100)
         out["fleets"] = fleets(sizes=SIZES, iterations=4)
         out["hexagon"] = hexagon(iterations=300)
+        out["tails"] = tails(iterations=100, repeats=3)
     out["wall_time_s"] = time.perf_counter() - t0
     fl, hx, rep = out["fleets"], out["hexagon"], out["reproduction"]
     cores = fl["cores"]
@@ -319,6 +412,20 @@ def run(quick=None):
         "new_wall_s": hx["new"]["wall_s"], "baseline": "today's defaults (ipopt serial), same run",
         "baseline_wall_s": hx["today"]["wall_s"], "same_end": hx["same_end"],
         "met": (not quick) and hx["same_end"] and hx["ratio"] <= TARGETS["hexagon_ratio"]}
+    for b, t in out["tails"].items():
+        if not isinstance(t, dict) or t.get("problems", 0) == 0:
+            continue
+        old, new = t["old"]["iterations"], t["new"]["iterations"]
+        targets[f"12_tails_{b}"] = {
+            "measured": new["p95"], "target": "p95 and max solver iterations below the old start's",
+            "baseline": old["p95"], "baseline_is": "the old start (shifted plan), same problems, same run",
+            "median_before": old["median"], "median_after": new["median"],
+            "max_before": old["max"], "max_after": new["max"],
+            "ms_p95_before": t["old"]["ms"]["p95"], "ms_p95_after": t["new"]["ms"]["p95"],
+            "ms_max_before": t["old"]["ms"]["max"], "ms_max_after": t["new"]["ms"]["max"],
+            "other_local_optimum": t["cost_new_minus_old"]["other_local_optimum"],
+            "problems": t["problems"], "adopted": bool(mpcc.TrackingMPC._jump_start),
+            "met": (not quick) and new["p95"] < old["p95"] and new["max"] < old["max"]}
     out["targets"] = targets
     return out
 
