@@ -1,70 +1,99 @@
-"""Issue 12 item 4 (tails): warm starts after a reference update, A/B on identical problems.
+"""Issue 12 item 4 (tails): explore warm starts and solver settings for the solves after a gate update.
 
-``python benchmarks/experiment_tails.py BACKEND VARIANT`` runs the paper
-reproduction (100 iterations), replays it to collect every solve that comes
-right after a gate update (state, new reference, previous plan), then solves
-each of them twice, interleaved, from (a) the shifted previous plan (what
-TrackingMPC does) and (b) a reference-aware start.  VARIANT letters: ``w``
-moves the artificial steady state by the reference step d, ``x`` shifts the
-predicted positions along a ramp (k/N) d, ``d`` drops the shifted multipliers.
-Printed: solve time and solver iterations (median, p95, max) of both.  Solver
-iterations are the figure to read on a loaded machine.
+``python benchmarks/experiment_tails.py BACKEND VARIANT [VARIANT ...]`` collects
+the solves right after a gate update in BACKEND's paper reproduction
+(``bench_speed._after_updates``: 100 iterations, replayed) and solves each of
+them with every VARIANT, interleaved problem by problem.  A variant is a
+``+``-joined list of
+
+* letters changing the start (the shifted previous plan, TrackingMPC's default):
+  ``w`` moves the artificial reference by the reference step d, ``h`` by d / 2,
+  ``x`` shifts the predicted positions along the ramp (k/N) d, ``d`` drops the
+  shifted multipliers (``wxd`` is ``TrackingMPC._jump_start``; fatrop 1.1.8 takes
+  no initial multipliers from CasADi, so ``d`` changes nothing there);
+* ``name=value`` options of BACKEND's solver, for a second solver instance
+  (``mu_init=1e-2``, ``lam_max=1``, ``kappa_wmin=0.1``, ...);
+* ``base``: nothing.
+
+Printed per variant: solver iterations and ms (median, p95, max), failures and
+the cost against the first variant (max |difference|, how many differ by > 1e-6),
+then the iterations of the problems that are among the four worst of a variant.
+``bench_speed.tails`` measures the adopted candidate (``wxd``) against the old
+start; the figures are in benchmarks/README.md (Issue 12, Tails).
 """
 import copy
+import os
 import sys
 
 import numpy as np
 
 import mpcc
-import mpcc.control.mpc as mm
 from mpcc.experiments.paper import PAPER_MPC_OPTIONS, paper_setup
 
-backend = sys.argv[1]
-s = paper_setup()
-res = mpcc.reproduce_paper(iterations=100, backend=backend, progress=False)
-m = s.model.with_region(s.region)
-mpc = mpcc.TrackingMPC(m, horizon=20, backend=backend, **copy.deepcopy(PAPER_MPC_OPTIONS))
-# rebuild the warm starts by replaying the recorded run's solves
-problems = []
-prev = [None] * 4
-for k in range(res.iterations):
-    for i in range(4):
-        x, r = res.states[k, i], res.references[k, i]
-        if k > 0 and res.updated[k - 1]:
-            problems.append((x, r, prev[i]))
-        prev[i] = mpc.solve(x, r, warm_start=prev[i])
-print("problems after updates:", len(problems))
-Orig = mm.TrackingMPC._initial_guess
-def moved(self, x0, warm_start, reference=None):
-    z, lam_g, lam_x = Orig(self, x0, warm_start)
-    if warm_start is None or reference is None:
-        return z, lam_g, lam_x
-    mdl, o, N = self.model, self.ocp, self.horizon
-    d = np.asarray(reference) - warm_start.reference
-    if mdl.steady_function is None or not np.any(d):
-        return z, lam_g, lam_x
-    V = sys.argv[2]
-    if "w" in V:
-        z[o.idx_w] = z[o.idx_w] + np.concatenate([d, np.zeros(o.nw - mdl.n_pos)])[None, :]
-    if "x" in V:
-        z[o.idx_x] = z[o.idx_x] + (np.arange(N + 1) / N)[:, None] * (d @ mdl.C)[None, :]
-    if "d" in V:
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from bench_speed import _after_updates  # noqa: E402
+
+
+def _variant(backend, spec):
+    """(TrackingMPC with the variant's solver options, its start letters)."""
+    letters, extra = "", {}
+    for part in spec.split("+"):
+        if "=" in part:
+            key, val = part.split("=", 1)
+            try:
+                extra[f"{backend}.{key}"] = float(val)
+            except ValueError:
+                extra[f"{backend}.{key}"] = val
+        elif part != "base":
+            letters += part
+    setup = paper_setup()
+    options = copy.deepcopy(PAPER_MPC_OPTIONS)
+    options["solver_options"] = {**options["solver_options"], **extra}
+    return mpcc.TrackingMPC(setup.model.with_region(setup.region), horizon=20, backend=backend,
+                            **options), letters
+
+
+def _start(mpc, letters, x0, warm, reference):
+    """The start of one variant: the default (old) start changed as the letters say."""
+    z, lam_g, lam_x = type(mpc)._initial_guess(mpc, x0, warm)
+    o, N, C = mpc.ocp, mpc.horizon, mpc.model.C
+    d = np.asarray(reference) - warm.reference
+    dw = np.concatenate([d, np.zeros(o.nw - d.size)])
+    if "w" in letters or "h" in letters:
+        z[o.idx_w] += (1.0 if "w" in letters else 0.5) * dw[None, :]
+    if "x" in letters:
+        z[o.idx_x] += (np.arange(N + 1) / N)[:, None] * (d @ C)[None, :]
+    if "d" in letters:
         lam_g = lam_x = None
     return z, lam_g, lam_x
-results = {"shift": [], "moved": []}
-costs = {"shift": [], "moved": []}
-for rep in range(2):
-    for variant in (("shift", "moved") if rep == 0 else ("moved", "shift")):
-        for x, r, w in problems:
-            if variant == "moved":
-                mpc._initial_guess = lambda x0, ws, _r=r: moved(mpc, x0, ws, _r)
-            else:
-                mpc._initial_guess = lambda x0, ws: Orig(mpc, x0, ws)
-            sol = mpc.solve(x, r, warm_start=w)
-            results[variant].append((1e3 * sol.solve_time, sol.iterations, sol.success))
-            costs[variant].append(sol.cost)
-for v, rs in results.items():
-    t = np.array([a for a, _, _ in rs]); it = np.array([b for _, b, _ in rs]); ok = np.array([c for _, _, c in rs])
-    print(f"{backend} {v:6s}: ms median {np.median(t):.2f} p95 {np.percentile(t,95):.2f} max {t.max():.2f}; iters median {np.median(it):.0f} p95 {np.percentile(it,95):.0f} max {it.max()}; failures {(~ok).sum()}")
-c1, c2 = np.array(costs["shift"]), np.array(costs["moved"])
-print("cost moved - shift: max", (c2 - c1).max(), "min", (c2 - c1).min())
+
+
+def main(backend, specs):
+    _, problems = _after_updates(backend, 100)
+    print(f"{backend}: {len(problems)} solves right after a gate update")
+    variants = {s: _variant(backend, s) for s in specs}
+    rows = {s: [] for s in specs}
+    for j, (x, r, warm) in enumerate(problems):
+        for s in (specs if j % 2 == 0 else specs[::-1]):
+            mpc, letters = variants[s]
+            mpc._initial_guess = lambda x0, ws, ref=None, _m=mpc, _l=letters, _r=r: _start(_m, _l, x0, ws, _r)
+            sol = mpc.solve(x, r, warm_start=warm)
+            rows[s].append((1e3 * sol.solve_time, sol.iterations, sol.success, sol.cost))
+    c0 = np.array([c for *_, c in rows[specs[0]]])
+    for s in specs:
+        t, it, ok, c = (np.array(v, dtype=float) for v in zip(*rows[s]))
+        dc = c - c0
+        print(f"{s:28s} iters med {np.median(it):3.0f} p95 {np.percentile(it, 95):5.1f} max {it.max():4.0f}"
+              f" | ms med {np.median(t):5.2f} p95 {np.percentile(t, 95):6.2f} max {t.max():6.2f}"
+              f" | failures {int((ok == 0).sum())} | cost vs {specs[0]}: max |d| {np.abs(dc).max():.1e},"
+              f" {(np.abs(dc) > 1e-6).sum()} differ")
+    its = np.array([[it for _, it, _, _ in rows[s]] for s in specs])
+    print("worst problems (iterations per variant):")
+    for j in np.unique(np.concatenate([np.argsort(-row)[:4] for row in its])):
+        print(f"  {j:4d}", its[:, j])
+
+
+if __name__ == "__main__":
+    if len(sys.argv) < 3:
+        sys.exit(__doc__)
+    main(sys.argv[1], sys.argv[2:])
