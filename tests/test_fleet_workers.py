@@ -120,8 +120,6 @@ def test_worker_arguments_are_checked(setup):
         _run(setup, workers=1.5)
     with pytest.raises(ValueError, match="time_limit"):
         _run(setup, workers=1, time_limit=-1.0)
-    with pytest.raises(ValueError, match="workers"):
-        _run(setup, time_limit=1.0)
     with pytest.raises(ValueError, match="not both"):
         _run(setup, workers=2, parallel=2)
     with pytest.raises(ValueError, match="safety_radius"):

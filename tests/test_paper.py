@@ -7,7 +7,8 @@ import pytest
 
 from mpcc import coverage_cost, reproduce_paper
 from mpcc.control.mpc import available_backends
-from mpcc.experiments.paper import default_backend, paper_setup
+from mpcc.control.options import default_backend
+from mpcc.experiments.paper import paper_setup
 
 GRID = np.array([[0.25, 0.25], [0.75, 0.25], [0.25, 0.75], [0.75, 0.75]])
 

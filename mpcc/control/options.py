@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 
 from .._validate import ArgumentTypeError, check_int, check_real
 
-__all__ = ["BACKENDS", "MPCOptions", "TARGET_COSTS", "TERMINALS"]
+__all__ = ["BACKENDS", "MPCOptions", "TARGET_COSTS", "TERMINALS", "default_backend"]
 
 TERMINALS = ("steady-state", "ellipsoid", "none")
 """Terminal ingredients (4f) :class:`MPCOptions` accepts."""
@@ -24,6 +24,24 @@ BACKENDS = ("ipopt", "fatrop", "rti")
 this CasADi build has it), and ``"rti"``, the real-time iteration of
 :mod:`mpcc.control.rti` (a fixed number of SQP steps on HPIPM; its cold starts use
 fatrop, else IPOPT)."""
+
+
+def default_backend():
+    """The backend ``backend=None`` picks: fatrop where this CasADi build has it, else IPOPT.
+
+    fatrop (a structure-exploiting interior-point solver) reaches the end IPOPT, the
+    reference, reaches on the paper's problem (``tests/test_paper.py``), on convex
+    polygons and the shipped models (``tests/test_fatrop_regions.py``), 2-4 x faster
+    (``make bench``).  Its solves can fail to return (fatrop 1.1.8, see the backend notes),
+    so :func:`mpcc.simulate_mpcc` bounds every solve in time.
+
+    Returns
+    -------
+    str
+    """
+    import casadi
+
+    return "fatrop" if casadi.has_nlpsol("fatrop") else "ipopt"
 
 
 @dataclass(frozen=True)
@@ -74,9 +92,12 @@ class MPCOptions:
     ingredients: object = field(default=None, compare=False)
     """Object with ``.P``, ``.alpha`` and ``.K`` (e.g. from :func:`mpcc.terminal_ingredients`),
     required by ``terminal="ellipsoid"`` and only used by it."""
-    backend: str = "ipopt"
+    backend: str = None
     """Solver, one of ``BACKENDS`` (``"ipopt"``, ``"fatrop"``, ``"rti"``); a failed fatrop
-    solve is retried by IPOPT.  ``"rti"`` takes ``solver_options`` ``"rti.sqp_steps"``,
+    solve is retried by IPOPT.  None (default) picks :func:`default_backend`: fatrop where this
+    CasADi build has it (it reaches IPOPT's end on every region and model tested, 2-4 x
+    faster), else IPOPT, the reference (``backend="ipopt"``); the field then holds the name
+    picked.  ``"rti"`` takes ``solver_options`` ``"rti.sqp_steps"``,
     ``"rti.damping"``, ``"rti.terminal_tol"``, ``"rti.exact_fallback"``, ``"rti.step_tol"``
     (see :class:`mpcc.RealTimeIteration`)."""
     max_solver_iterations: int = None
@@ -86,6 +107,8 @@ class MPCOptions:
     ``"fatrop.<name>"`` goes to fatrop's own options)."""
 
     def __post_init__(self):
+        if self.backend is None:
+            object.__setattr__(self, "backend", default_backend())
         check_int(self.horizon, "horizon", 1)
         check_real(self.target_weight, "target_weight", minimum=0.0)
         for name, value, allowed in (("target_cost", self.target_cost, TARGET_COSTS),

@@ -106,20 +106,6 @@ heading bound |theta| <= pi then lets an applied state reach
 """
 
 
-def default_backend():
-    """The backend :func:`reproduce_paper` uses when ``backend=None``.
-
-    fatrop (structure-exploiting interior point, about 3x faster here) when
-    this CasADi build has it, else IPOPT, the reference.  That both reach the
-    same end of the reproduction (cost at k = 100 within 1e-4, the same grid)
-    is checked by ``tests/test_paper.py``.
-    """
-    from ..control.mpc import available_backends
-
-    backends = available_backends()
-    return "fatrop" if "fatrop" in backends else "ipopt"
-
-
 def reproduce_paper(iterations=PAPER_ITERATIONS, backend=None, max_solver_iterations=None,
                     progress=True, checkpoint=None, horizon=20):
     """Run the Section 6 experiment (Algorithm 1, four bicycles, unit square).
@@ -129,7 +115,8 @@ def reproduce_paper(iterations=PAPER_ITERATIONS, backend=None, max_solver_iterat
     iterations : int
         Iterations of Algorithm 1 (100 in the paper).
     backend : str, optional
-        MPC backend; None picks ``default_backend()``.
+        MPC backend; None picks :func:`mpcc.control.options.default_backend` (fatrop where
+        this CasADi build has it: it reaches the same end, ``tests/test_paper.py``).
     max_solver_iterations : int, optional
         Cap on the solver's iterations (fault injection: a starved solver
         fails, the robot applies its shifted previous plan and the run goes on).
@@ -148,8 +135,6 @@ def reproduce_paper(iterations=PAPER_ITERATIONS, backend=None, max_solver_iterat
     from ..fleet.simulate import simulate_mpcc
 
     setup = paper_setup(horizon=horizon)
-    if backend is None:
-        backend = default_backend()
     options = copy.deepcopy(setup.mpc_options)
     if max_solver_iterations is not None:
         options["max_solver_iterations"] = max_solver_iterations

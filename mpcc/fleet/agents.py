@@ -41,7 +41,7 @@ class Agent:
         self.previous = None  # last MPCSolution: warm start, and fallback on failure
 
     def act(self, reference, cell=None):
-        """Measure, solve (4), apply u_0.
+        """Measure, solve (4), apply u_0 (lines 4-6).
 
         Parameters
         ----------
@@ -56,15 +56,28 @@ class Agent:
         x_next : (nx,) ndarray
             ``model.step(x, solution.u0)``, the applied successor.
         """
+        return self.apply(self.plan(reference, cell))
+
+    def plan(self, reference, cell=None):
+        """Lines 4-5: measure the state and solve (4); nothing is applied.
+
+        Parameters
+        ----------
+        reference : (2,) ndarray
+        cell : tuple, optional
+            As for :meth:`act`.
+
+        Returns
+        -------
+        MPCSolution
+        """
         x = self.x  # line 4: measure the state
         if cell is None:
-            sol = self.controller.solve(x, reference, warm_start=self.previous)  # line 5
-        else:
-            from .safety import safe_step
+            return self.controller.solve(x, reference, warm_start=self.previous)  # line 5
+        from .safety import safe_step
 
-            sol = self.controller.solve(x, reference, warm_start=self.previous, cell=cell[0])
-            sol, _, _ = safe_step(self.controller, self.model, x, sol, *cell)
-        return self.apply(sol)
+        sol = self.controller.solve(x, reference, warm_start=self.previous, cell=cell[0])
+        return safe_step(self.controller, self.model, x, sol, *cell)[0]
 
     def apply(self, sol):
         """Line 6: apply the first input of ``sol`` (solved here or in a worker process).
@@ -144,20 +157,31 @@ def build_controllers(models, robot_models, options, groups, factory=None, cell_
 
 
 class LocalFleet:
-    """Every robot's lines 4-6, in this process: serially, or in ``len(groups)`` threads.
+    """Every robot's lines 4-6, in this process, each solve bounded in time.
 
     Parameters
     ----------
     agents : list of M Agent
     groups : list of list of int
-        Robots per thread; a single group runs serially without a pool.
+        Robots per thread (the groups are solved in parallel threads).
+    time_limit : float
+        Seconds one solve may take; ``inf`` solves in the calling thread (one
+        group) or a plain thread pool, unbounded.  A finite limit runs the solves
+        in daemon threads (:func:`mpcc.fleet.watchdog.bounded_plans`): a solve past
+        it is abandoned, its robot applies its fallback plan and the event is
+        recorded; without such an event the result is the unbounded run's bit for bit.
+    start : int
+        Index of the first iteration (a resumed run's).
     """
 
-    def __init__(self, agents, groups):
+    def __init__(self, agents, groups, time_limit=float("inf"), start=0):
         self.agents = agents
         self.groups = groups
+        self.time_limit = float(time_limit)
+        self.k = int(start)
+        self.events = []
         self._pool = None
-        if len(groups) > 1:
+        if len(groups) > 1 and self.time_limit == float("inf"):
             from concurrent.futures import ThreadPoolExecutor
 
             self._pool = ThreadPoolExecutor(max_workers=len(groups))
@@ -176,6 +200,14 @@ class LocalFleet:
         list of M (MPCSolution, x_next)
         """
         cells = [None] * len(self.agents) if cells is None else cells
+        self.k += 1
+        if self.time_limit != float("inf"):
+            from .watchdog import bounded_plans
+
+            plans, events = bounded_plans(self.agents, self.groups, references, cells, self.time_limit,
+                                          self.k - 1, self._replace_controller)
+            self.events += events
+            return [ag.apply(sol) for ag, sol in zip(self.agents, plans)]
         if self._pool is None:
             return [ag.act(references[i], cells[i]) for i, ag in enumerate(self.agents)]
 
@@ -184,9 +216,17 @@ class LocalFleet:
 
         return [o for part in self._pool.map(run, self.groups) for o in part]
 
+    def _replace_controller(self, robot):
+        """A fresh controller for ``robot`` and every robot sharing its controller."""
+        old = self.agents[robot].controller
+        new = type(old)(old.model, old.options, cell_rows=old.cell_rows)
+        for ag in self.agents:
+            if ag.controller is old:
+                ag.controller = new
+
     def metadata(self):
-        """What the FleetResult records of this fleet (no worker processes)."""
-        return {"workers": None}
+        """What the FleetResult records of this fleet (no worker processes; abandoned solves)."""
+        return {"workers": None, "worker_events": list(self.events)}
 
     def close(self):
         """Shut the thread pool down."""

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validate import ArgumentTypeError, check_int, check_tol
+from .._validate import ArgumentTypeError, check_int, check_real, check_tol
 from .agents import Agent, LocalFleet, build_controllers
 from .gate import GATE_TOL, reference_gate
 from .io import (
@@ -239,7 +239,16 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         A run without such an event is bit for bit the serial run.  Starting the
         workers takes about a second (imports, solver builds).
     time_limit : float, optional
-        Seconds one solve may take in a worker (default 10); only with ``workers``.
+        Seconds one robot's solve may take (default 10), so that no run can hang
+        (fatrop 1.1.8 can fail to return, see the backend notes).  In worker
+        processes a solve past it is killed with its worker (above).  In this
+        process the solves run in daemon threads (the solver releases the GIL) and
+        a solve past the limit is abandoned: the robot applies its fallback plan
+        (status ``"timeout: ..."``), its controller is rebuilt, the event is listed
+        in ``metadata["worker_events"]`` with a warning, and an abandoned solve that
+        never returns keeps one core busy until the process ends.  ``inf`` solves
+        unbounded in the calling thread.  A run without such an event is bit for
+        bit the same with any limit.
     progress : bool
         Show a tqdm progress bar.
     checkpoint : str or os.PathLike, optional
@@ -408,13 +417,15 @@ def _run_options(setup, density, *, tol, settle_radius, safety_radius, max_cell_
     if n_workers is not None and (cell_rows or controller_factory is not None):
         raise ValueError("workers= does not support safety_radius > 0 or controller_factory yet; "
                          "run those in this process (workers=None)")
-    if time_limit is not None and n_workers is None:
-        raise ValueError("time_limit bounds the solves of worker processes; pass workers= too")
+    time_limit = DEFAULT_TIME_LIMIT if time_limit is None else check_real(
+        time_limit, "time_limit (seconds; inf: unbounded)", minimum=0.0, strict=True, allow_inf=True)
+    if n_workers is not None and time_limit == np.inf:
+        raise ValueError("time_limit must be finite with workers= (a worker past it is killed)")
     return _RunOptions(
         stop_tol=None if tol is None else check_tol(tol, "tol"),
         settle=check_tol(settle_radius, "settle_radius"), safety_radius=safety_radius, cell_rows=cell_rows,
         dt=dt, reference_update=reference_update, moving=_is_time_varying(density), n_workers=n_workers,
-        time_limit=DEFAULT_TIME_LIMIT if time_limit is None else time_limit,
+        time_limit=time_limit,
         groups=[g.tolist() for g in np.array_split(np.arange(M), _threads(parallel, M))],
         checkpoint_every=checkpoint_every)
 
@@ -518,7 +529,7 @@ def _begin(rec, agents, setup, checkpoint, coverage, refs):
 def _fleet(agents, setup, run, start):
     """Lines 3-7 for every agent: in this process (serial or threads) or in worker processes."""
     if run.n_workers is None:
-        return LocalFleet(agents, run.groups)
+        return LocalFleet(agents, run.groups, time_limit=run.time_limit, start=start)
     from .workers import WorkerFleet, worker_specs
 
     return WorkerFleet(agents, *worker_specs(setup.models, setup.robot_models, setup.options),
