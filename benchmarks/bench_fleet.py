@@ -404,7 +404,7 @@ def fleets(sizes=FLEET_SIZES, iterations=10, repeats=2, parallel=2, seed=0, hori
             entry["parallel_speedup"] = it["median"] / pit["median"]
             c, w = cpu_wall[(M, parallel)]
             # CPU time over wall time of the timed iterations: about 1 means the threads
-            # did not run at the same time (the solver call holds the GIL)
+            # did not run at the same time
             entry["parallel_cpu_over_wall"] = c / w if w > 0 else None
             pd = done.get((M, parallel))
             if d is not None and pd is not None:

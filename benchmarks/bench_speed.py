@@ -23,8 +23,12 @@ the machine is small (2 cores) and shared, so medians and ratios are what count.
   in-process fatrop runs use the large-fleet fatrop setting.
 * ``hexagon``: the general case of issue 12 (``hexagon_case.py``: six bicycles,
   irregular hexagon, Gaussian mixture, 300 iterations): ``simulate_mpcc`` with
-  today's defaults against the new default path (``workers="auto"``), with the
-  end compared to Lloyd's (H within 2 %, every robot within 0.02 of its centroid).
+  the defaults of the day the issue was filed (IPOPT, ``norm_epsilon = 1e-5``),
+  IPOPT with today's smoothing, today's defaults (no backend given: fatrop) and
+  ``workers="auto"``, with the end compared to Lloyd's (H within 2 %, every
+  robot within 0.02 of its centroid).
+* ``batched``: item 1, the M = 100 fleet's solves of one iteration as one mapped
+  CasADi call (``Function.map``) against the per-robot loop, bit-identity checked.
 * ``tails``: solve times right after a reference update in the paper
   reproduction (p95, max) -- reported, see the note in the output.
 
@@ -153,13 +157,20 @@ def fleets(sizes=SIZES, iterations=6, repeats=1):
 
 
 def hexagon(iterations=300, lloyd_iterations=2000):
-    """Today's default path against the new one on the hexagon case; ends against Lloyd's."""
+    """The defaults of the day issue 12 was filed against today's, on the hexagon case.
+
+    ``filed``: IPOPT with ``norm_epsilon = 1e-5``, the defaults then (the 34 s of
+    the issue); ``ipopt``: IPOPT with today's other defaults (the norm smoothing
+    relative to the region, issue 10); ``default``: no backend or option given
+    (fatrop, every solve bounded in time); ``workers``: the same in worker
+    processes (``workers="auto"``).  Ends against Lloyd's.
+    """
     model, x0, region, density = hexagon_case()
     lloyd = mpcc.lloyd(x0[:, :2], region, density, iterations=lloyd_iterations, tol=1e-13)
     h_star = float(lloyd.costs[-1])
     out = {"iterations": iterations, "lloyd_cost": h_star}
-    runs = {"today": {"backend": "ipopt"},  # today's default: TrackingMPC's backend and options
-            "new": {"workers": "auto"}}
+    runs = {"filed": {"backend": "ipopt", "norm_epsilon": 1e-5}, "ipopt": {"backend": "ipopt"},
+            "default": {}, "workers": {"workers": "auto"}}
     for name, kw in runs.items():
         t0 = time.perf_counter()
         res = mpcc.simulate_mpcc(model, x0, region, density=density, iterations=iterations,
@@ -173,13 +184,77 @@ def hexagon(iterations=300, lloyd_iterations=2000):
                      "max_distance_to_centroid": s["max_distance_to_centroid"],
                      "first_iterations_slowest_solve_ms": (1e3 * first).tolist(),
                      "solve_ms": _stats(res.solve_times.ravel(), 1e3),
+                     "solver_iterations": _stats(res.solver_iterations.ravel()),
                      "solver_failures": s["solver_failures"],
                      "worker_events": res.metadata.get("worker_events", [])}
-    out["ratio"] = out["new"]["wall_s"] / out["today"]["wall_s"]
-    n = out["new"]
+    for name in ("ipopt", "default", "workers"):
+        out[name]["ratio_to_filed"] = out[name]["wall_s"] / out["filed"]["wall_s"]
+    out["ratio"] = out["default"]["ratio_to_filed"]
+    n = out["default"]
     out["same_end"] = bool(abs(n["cost_rel_to_lloyd"]) <= TARGETS["hexagon_cost_rel"]
                            and n["max_distance_to_centroid"] <= TARGETS["hexagon_centroid"])
     return out
+
+
+def batched(M=100, iteration=3, repeats=5):
+    """Item 1: the fleet's solves as one mapped CasADi call against the per-robot loop.
+
+    The problems are those of iteration ``iteration`` of the M-robot fleet (fatrop,
+    the large-fleet setting): each robot's (initial guess, parameters) is built as
+    :meth:`TrackingMPC.solve` builds it, then solved (a) robot by robot through the
+    controller's buffered solver, as the fleet does, and (b) in one call of
+    ``solver.map(M, "serial")`` with the bounds shared; interleaved, ``repeats``
+    times.  Reported: the medians, their ratio, and whether the solutions are bit
+    for bit the same.
+    """
+    from mpcc._casadi import Buffered
+
+    region, x0 = fleet_setup(M)
+    opts = _fleet_options()
+    model = mpcc.Bicycle().with_region(region)
+    mpc = mpcc.TrackingMPC(model, horizon=20, backend="fatrop", **opts)
+    res = mpcc.simulate_mpcc(mpcc.Bicycle(), x0, region, iterations=iteration + 1, horizon=20,
+                             backend="fatrop", progress=False, time_limit=np.inf, **opts)
+    prev = [None] * M
+    for k in range(iteration):  # the warm starts of iteration k, rebuilt by replaying the run
+        prev = [mpc.solve(res.states[k, i], res.references[k, i], warm_start=prev[i]) for i in range(M)]
+    X, R = res.states[iteration], res.references[iteration]
+    guesses = [mpc._initial_guess(X[i], prev[i]) for i in range(M)]
+    P = [np.concatenate([X[i], R[i], mpc._cell_parameters(None)]) for i in range(M)]
+    buf, solver, o = mpc._buffer("fatrop"), mpc._solvers["fatrop"], mpc.ocp
+    shared = [j for j, n in enumerate(solver.name_in()) if n in ("lbx", "ubx", "lbg", "ubg")]
+    mapped = Buffered(solver.map("fleet", "serial", M, shared, []),
+                      {"lbx": o.lbx, "ubx": o.ubx, "lbg": o.lbg, "ubg": o.ubg})
+    for name, j in (("x0", 0), ("lam_g0", 1), ("lam_x0", 2)):
+        mapped.inputs[name][:] = np.concatenate([g[j] for g in guesses])
+    mapped.inputs["p"][:] = np.concatenate(P)
+
+    def loop():
+        out = []
+        for (z, lg, lx), p in zip(guesses, P):
+            ins = buf.inputs
+            ins["x0"][:], ins["p"][:], ins["lam_g0"][:], ins["lam_x0"][:] = z, p, lg, lx
+            buf.run()
+            out.append(buf.outputs["x"].copy())
+        return np.array(out)
+
+    def one_call():
+        mapped.run()
+        return mapped.outputs["x"].reshape(M, -1).copy()
+
+    t_loop, t_map = [], []
+    for rep in range(repeats):
+        for f, ts in ((loop, t_loop), (one_call, t_map))[::1 if rep % 2 == 0 else -1]:
+            t0 = time.perf_counter()
+            z = f()
+            ts.append(time.perf_counter() - t0)
+            if f is loop:
+                z_loop = z
+            else:
+                z_map = z
+    return {"M": M, "iteration": iteration, "loop_ms": _stats(t_loop, 1e3), "mapped_ms": _stats(t_map, 1e3),
+            "ratio": float(np.median(t_map) / np.median(t_loop)),
+            "bit_identical": bool(np.array_equal(z_loop, z_map))}
 
 
 def _grid_distance(positions, grid):
@@ -270,10 +345,12 @@ def run(quick=None):
         out["reproduction"] = reproduction(repeats=1, iterations=10)
         out["fleets"] = fleets(sizes=(4, 9), iterations=2)
         out["hexagon"] = hexagon(iterations=2, lloyd_iterations=20)
+        out["batched"] = batched(M=9, iteration=1, repeats=1)
     else:
         out["reproduction"] = reproduction(repeats=2, iterations=100)
         out["fleets"] = fleets(sizes=SIZES, iterations=4)
         out["hexagon"] = hexagon(iterations=300)
+        out["batched"] = batched()
     out["wall_time_s"] = time.perf_counter() - t0
     fl, hx, rep = out["fleets"], out["hexagon"], out["reproduction"]
     cores = fl["cores"]
@@ -316,9 +393,16 @@ def run(quick=None):
                                          "met": None}
     targets["12_hexagon_ratio"] = {
         "measured": hx["ratio"], "target": TARGETS["hexagon_ratio"],
-        "new_wall_s": hx["new"]["wall_s"], "baseline": "today's defaults (ipopt serial), same run",
-        "baseline_wall_s": hx["today"]["wall_s"], "same_end": hx["same_end"],
+        "default_wall_s": hx["default"]["wall_s"],
+        "baseline": "the defaults when issue 12 was filed (IPOPT, norm_epsilon 1e-5), same run",
+        "baseline_wall_s": hx["filed"]["wall_s"], "ipopt_now_wall_s": hx["ipopt"]["wall_s"],
+        "workers_wall_s": hx["workers"]["wall_s"], "same_end": hx["same_end"],
         "met": (not quick) and hx["same_end"] and hx["ratio"] <= TARGETS["hexagon_ratio"]}
+    bt = out["batched"]
+    targets["12_batched_call_ratio"] = {
+        "measured": bt["ratio"], "target": "< 1 (one mapped call faster than the loop)",
+        "baseline": f"per-robot loop of the same {bt['M']} solves, same run: {bt['loop_ms']['median']:.1f} ms",
+        "bit_identical": bt["bit_identical"], "met": (not quick) and bt["bit_identical"] and bt["ratio"] < 1.0}
     out["targets"] = targets
     return out
 

@@ -8,7 +8,8 @@ iteration 5, which hangs with fatrop's default ``linsol_lu_fact_tol`` (<= 1e-5);
 at iteration 8, which still hangs with TrackingMPC's 1e-4 and is solved with
 the documented override 1e-3 (see the backend notes of TrackingMPC).  A hanging
 solve loops inside the inertia correction of fatrop's first iteration while
-holding the GIL, so each solve runs in a child process with a timeout.
+(with the GIL released, but it would keep a core of the test run busy), so each
+solve runs in a child process with a timeout.
 """
 
 import json

@@ -226,8 +226,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         Threads for the robots' local solves (lines 3-7); robots are split into
         that many contiguous groups, each with its own controllers (one CasADi
         solver must not be called from two threads at once).  Results are bit
-        for bit those of the serial run; the speed-up is small (solves hold the
-        GIL part of the time).
+        for bit those of the serial run; the speed-up is small (1.1-1.5 x measured
+        on 2 cores: the Python work around each solve holds the GIL).
     workers : None, int or "auto", optional
         Worker processes for the robots' solves (``mpcc.fleet.workers``): None
         (default) solves in this process; an int, that many processes (at most M);

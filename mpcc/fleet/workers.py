@@ -9,10 +9,11 @@ the warm start (a marker when the worker still holds the solution it sent last,
 else the previous :class:`mpcc.MPCSolution` as plain arrays).  It answers with
 one message holding every robot's solution.
 
-Why processes and not threads: a solver call holds the GIL, and fatrop 1.1.8
-can fail to *return* from a solve (see the backend notes of
-:class:`mpcc.TrackingMPC`); nothing inside the process can stop such a call.
-A worker process can be killed.  Each worker writes a heartbeat (the robot it
+Why processes as well as threads: fatrop 1.1.8 can fail to *return* from a
+solve (see the backend notes); nothing inside the process can stop such a call.
+:func:`mpcc.simulate_mpcc` without workers runs its solves in threads and
+abandons one that runs past the limit (the solver releases the GIL), but the
+abandoned call keeps a core busy.  A worker process can be killed.  Each worker writes a heartbeat (the robot it
 is solving and when that solve began) to a small memory-mapped file, which the
 parent reads without any message (a hung solve cannot send one): a worker
 whose current solve has run for ``time_limit`` seconds is killed and restarted;
