@@ -339,18 +339,29 @@ def _plan_z(mpc, res, k, i):
     return z, np.concatenate([res.states[k, i], res.references[k, i]])
 
 
+def _paper_run(backend, iterations, jump=False):
+    """The paper reproduction with ``TrackingMPC._jump_start = jump`` (the start after an update)."""
+    setup = paper_setup()
+    default, mpcc.TrackingMPC._jump_start = mpcc.TrackingMPC._jump_start, bool(jump)
+    try:   # the class attribute: simulate_mpcc builds its own controllers
+        return mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=iterations, horizon=20,
+                                  backend=backend, progress=False, **copy.deepcopy(PAPER_MPC_OPTIONS))
+    finally:
+        mpcc.TrackingMPC._jump_start = default
+
+
 def _after_updates(backend, iterations):
-    """The recorded paper run of ``backend`` and its solves right after a gate update.
+    """The paper run of ``backend`` (old start) and its solves right after a gate update.
 
     The run is replayed (the recorded states and references, each robot warm-started
-    from its previous replayed solution, the default start) to rebuild the warm start
+    from its previous replayed solution, the old start) to rebuild the warm start
     each of those solves had; returns (the run, [(x0, reference, previous plan)]).
     """
     setup = paper_setup()
-    res = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=iterations, horizon=20,
-                             backend=backend, progress=False, **copy.deepcopy(PAPER_MPC_OPTIONS))
+    res = _paper_run(backend, iterations)
     mpc = mpcc.TrackingMPC(setup.model.with_region(setup.region), horizon=20, backend=backend,
                            **copy.deepcopy(PAPER_MPC_OPTIONS))
+    mpc._jump_start = False
     problems, prev = [], [None] * res.n_robots
     for k in range(res.iterations):
         for i in range(res.n_robots):
@@ -372,7 +383,7 @@ def tails(iterations=100, repeats=3):
 
     For each backend, every solve right after a gate update in its recorded
     paper run (:func:`_after_updates`) is solved from the old start (the shifted
-    previous plan and multipliers, ``TrackingMPC``'s default) and from the new one
+    previous plan and multipliers, ``_jump_start`` off: today's default) and from the new one
     (``TrackingMPC._jump_start``: the artificial reference moved by the reference
     step, the predicted positions along the ramp ``k/N`` of it, the multipliers
     dropped), interleaved problem by problem, ``repeats`` times (ms: the fastest of
@@ -405,15 +416,7 @@ def tails(iterations=100, repeats=3):
                                        "other_local_optimum": int((np.abs(dc) > 1e-6).sum()),
                                        "of_which_lower": int((dc < -1e-6).sum())}
         entry["closed_loop"] = {}
-        for start, run in (("old", res), ("new", None)):
-            if run is None:
-                TrackingMPC._jump_start = True
-                try:
-                    run = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=iterations,
-                                             horizon=20, backend=b, progress=False,
-                                             **copy.deepcopy(PAPER_MPC_OPTIONS))
-                finally:
-                    TrackingMPC._jump_start = False
+        for start, run in (("old", res), ("new", _paper_run(b, iterations, jump=True))):
             after = np.zeros(run.iterations, bool)
             after[1:] = run.updated[:-1]
             entry["closed_loop"][start] = {"final_cost": float(run.costs[-1]),
