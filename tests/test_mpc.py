@@ -305,3 +305,24 @@ def test_unicycle_reaches_reference():
     assert all(s.success for s in sols)
     assert np.linalg.norm(states[-1, :2] - [0.7, 0.3]) < 1e-3
     assert model.state_violation(states).max() <= 1e-9 and model.input_violation(inputs).max() <= 1e-9
+
+
+def test_jit_is_optional_and_changes_no_bit(monkeypatch):
+    import shutil
+
+    from mpcc.experiments.paper import paper_setup
+
+    s = paper_setup(horizon=5)
+    model = s.model.with_region(s.region)
+    if shutil.which("gcc") is None and shutil.which("cc") is None:
+        pytest.skip("no C compiler here")
+    plain = mpcc.TrackingMPC(model, horizon=5)
+    compiled = mpcc.TrackingMPC(model, horizon=5, jit=True)
+    a = mpcc.closed_loop(plain, s.x0[0], [0.6, 0.3], 5)
+    b = mpcc.closed_loop(compiled, s.x0[0], [0.6, 0.3], 5)
+    np.testing.assert_array_equal(a.states, b.states)
+    monkeypatch.setattr(shutil, "which", lambda name: None)
+    with pytest.raises(ValueError, match="C compiler"):
+        mpcc.TrackingMPC(model, horizon=5, jit=True)
+    with pytest.raises(TypeError, match="jit"):
+        mpcc.MPCOptions(jit="yes")

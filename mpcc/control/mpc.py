@@ -63,6 +63,17 @@ def default_norm_epsilon(model):
     return NORM_EPSILON_SCALE * diag if np.isfinite(diag) and diag > 0 else NORM_EPSILON_SCALE
 
 
+def _jit_options():
+    """CasADi's options compiling an NLP's functions with the C compiler on PATH (``jit=True``)."""
+    import shutil
+
+    cc = shutil.which("gcc") or shutil.which("cc")
+    if cc is None:
+        raise ValueError("jit=True needs a C compiler (gcc or cc on PATH); none was found. "
+                         "jit is optional: build without it")
+    return {"jit": True, "compiler": "shell", "jit_options": {"compiler": cc, "flags": ["-O3"]}}
+
+
 def _casadi_reason(exc):
     """The informative line of a CasADi error (its assertion text, not the call chain)."""
     lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
@@ -306,6 +317,8 @@ class TrackingMPC:
                     "print_time": False, "expand": True,
                     "fatrop": {"print_level": 0, "max_iter": cap or 300, "tol": 1e-8,
                                "mu_init": 1e-6, "linsol_lu_fact_tol": _FATROP_LU_TOL}}
+        if self.options.jit:
+            opts.update(_jit_options())
         prefix = backend + "."
         for key, val in self.solver_options.items():
             if backend == "fatrop" and key.startswith(prefix):

@@ -11,6 +11,8 @@ import dataclasses
 import difflib
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .._validate import ArgumentTypeError, check_int, check_real
 
 __all__ = ["BACKENDS", "MPCOptions", "TARGET_COSTS", "TERMINALS", "default_backend"]
@@ -56,7 +58,7 @@ class MPCOptions:
     >>> MPCOptions().replace(horizion=5)
     Traceback (most recent call last):
     ...
-    TypeError: unknown MPC option 'horizion' (did you mean 'horizon'?); accepted: backend, horizon, ingredients, max_solver_iterations, norm_epsilon, Q, R, solver_options, target_cost, target_weight, terminal
+    TypeError: unknown MPC option 'horizion' (did you mean 'horizon'?); accepted: backend, horizon, ingredients, jit, max_solver_iterations, norm_epsilon, Q, R, solver_options, target_cost, target_weight, terminal
     """
 
     horizon: int = 20
@@ -105,6 +107,13 @@ class MPCOptions:
     solver_options: dict = None
     """Extra options merged into the backend's option dict (``{"ipopt.tol": 1e-10}``;
     ``"fatrop.<name>"`` goes to fatrop's own options)."""
+    jit: bool = False
+    """Compile the NLP's functions to machine code with the C compiler on ``PATH`` (CasADi's
+    ``jit``, ``-O3``).  Optional, never required: measured on the paper's bicycle (N = 20), the
+    closed loop is the same bit for bit and fatrop's warm solves take 0.78-0.95 x as long, but
+    building a controller takes about 3 s instead of 0.05 s (10 s on a loaded machine), so it
+    pays off only for long runs.  ``True`` without a C
+    compiler raises ``ValueError`` when the controller is built."""
 
     def __post_init__(self):
         if self.backend is None:
@@ -120,6 +129,8 @@ class MPCOptions:
             check_real(self.norm_epsilon, "norm_epsilon", minimum=0.0, strict=True)
         if self.max_solver_iterations is not None:
             check_int(self.max_solver_iterations, "max_solver_iterations", 1)
+        if not isinstance(self.jit, (bool, np.bool_)):
+            raise ArgumentTypeError(f"jit must be True or False, got {self.jit!r}")
         if self.solver_options is not None and not isinstance(self.solver_options, dict):
             raise ArgumentTypeError(f"solver_options must be a dict, got {type(self.solver_options).__name__}")
         if self.ingredients is not None and self.terminal != "ellipsoid":

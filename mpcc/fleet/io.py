@@ -9,6 +9,7 @@ where an uninterrupted one ends.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
 import os
@@ -66,7 +67,14 @@ def jsonable(obj):
 
 
 def package_versions() -> dict:
-    """Versions of Python and of the packages a result depends on."""
+    """Versions of Python and of the packages a result depends on (a new dict each call)."""
+    return dict(_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _versions():
+    # read once per process: importlib.metadata scans the installed distributions
+    # (about 12 ms, 2 % of a whole paper reproduction)
     out = {"python": platform.python_version()}
     for pkg in ("mpcc", "numpy", "scipy", "casadi", "matplotlib"):
         try:
