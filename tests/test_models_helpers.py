@@ -124,3 +124,13 @@ def test_position_bounds_of_the_region():
     np.testing.assert_allclose(hi, [3.0, -1 + np.sqrt(3)], atol=1e-9)
     lo, hi = Bicycle().position_bounds()
     assert np.all(np.isinf(lo)) and np.all(np.isinf(hi))
+
+
+def test_a_model_name_is_free_text():
+    import casadi as ca
+
+    for name in ("my robot", "robot-1", "1st", "Ünï", ""):
+        m = Model(lambda x, u: x + u, nx=2, nu=2, C=np.eye(2), name=name)
+        assert m.name == name
+        np.testing.assert_allclose(m.step([0.1, 0.2], [0.3, 0.4]), [0.4, 0.6])
+        assert isinstance(m.function, ca.Function)

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from dataclasses import dataclass
 
 import casadi as ca
@@ -41,6 +42,17 @@ _CASADI_TYPES = (ca.SX, ca.MX)
 
 def _is_symbolic(*args):
     return any(isinstance(a, _CASADI_TYPES) for a in args)
+
+
+def _function_name(name):
+    """``name`` as a valid CasADi function name (a letter first, then letters, digits and
+    single underscores).
+
+    A model's name is free text (it labels plots and results: ``"my robot"``,
+    ``"robot-1"``); only the CasADi functions built from it need an identifier.
+    """
+    ident = re.sub(r"_+", "_", re.sub(r"[^0-9A-Za-z]", "_", name)).strip("_")
+    return ident if ident[:1].isalpha() else ("m_" + ident).rstrip("_")
 
 
 def _as_matrix(value, name, cols=None):
@@ -225,7 +237,7 @@ class Model:
         if fx.numel() != self.nx:
             raise ValueError(f"f(x, u) returns {fx.numel()} entries, expected nx = {self.nx} "
                              f"(f must return nx = {self.nx} values)")
-        self.function = ca.Function(f"{self.name}_f", [xs, us], [fx], ["x", "u"], ["x_next"])
+        self.function = ca.Function(f"{_function_name(self.name)}_f", [xs, us], [fx], ["x", "u"], ["x_next"])
         self._evaluator = ThreadLocalBuffered(self.function)
         if steady_state is None:
             if self.n_steady:
@@ -258,7 +270,7 @@ class Model:
             if xb.numel() != self.nx or ub.numel() != self.nu:
                 raise ValueError(f"steady_state(r, s) must return (x_bar (nx={self.nx}), u_bar (nu={self.nu})), "
                                  f"got sizes {xb.numel()}, {ub.numel()}")
-            self.steady_function = ca.Function(f"{self.name}_steady", [rs, ss], [xb, ub],
+            self.steady_function = ca.Function(f"{_function_name(self.name)}_steady", [rs, ss], [xb, ub],
                                                ["r", "s"], ["x_bar", "u_bar"])
             self._check_steady_parametrisation()
 
