@@ -11,9 +11,11 @@ import dataclasses
 import difflib
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .._validate import ArgumentTypeError, check_int, check_real
 
-__all__ = ["BACKENDS", "MPCOptions", "TARGET_COSTS", "TERMINALS"]
+__all__ = ["BACKENDS", "MPCOptions", "TARGET_COSTS", "TERMINALS", "default_backend"]
 
 TERMINALS = ("steady-state", "ellipsoid", "none")
 """Terminal ingredients (4f) :class:`MPCOptions` accepts."""
@@ -24,6 +26,24 @@ BACKENDS = ("ipopt", "fatrop", "rti")
 this CasADi build has it), and ``"rti"``, the real-time iteration of
 :mod:`mpcc.control.rti` (a fixed number of SQP steps on HPIPM; its cold starts use
 fatrop, else IPOPT)."""
+
+
+def default_backend():
+    """The backend ``backend=None`` picks: fatrop where this CasADi build has it, else IPOPT.
+
+    fatrop (a structure-exploiting interior-point solver) reaches the end IPOPT, the
+    reference, reaches on the paper's problem (``tests/test_paper.py``), on convex
+    polygons and the shipped models (``tests/test_fatrop_regions.py``), 2-4 x faster
+    (``make bench``).  Its solves can fail to return (fatrop 1.1.8, see the backend notes),
+    so :func:`mpcc.simulate_mpcc` bounds every solve in time.
+
+    Returns
+    -------
+    str
+    """
+    import casadi
+
+    return "fatrop" if casadi.has_nlpsol("fatrop") else "ipopt"
 
 
 @dataclass(frozen=True)
@@ -38,7 +58,7 @@ class MPCOptions:
     >>> MPCOptions().replace(horizion=5)
     Traceback (most recent call last):
     ...
-    TypeError: unknown MPC option 'horizion' (did you mean 'horizon'?); accepted: backend, horizon, ingredients, max_solver_iterations, norm_epsilon, Q, R, solver_options, target_cost, target_weight, terminal
+    TypeError: unknown MPC option 'horizion' (did you mean 'horizon'?); accepted: backend, horizon, ingredients, jit, max_solver_iterations, norm_epsilon, Q, R, solver_options, target_cost, target_weight, terminal
     """
 
     horizon: int = 20
@@ -74,9 +94,12 @@ class MPCOptions:
     ingredients: object = field(default=None, compare=False)
     """Object with ``.P``, ``.alpha`` and ``.K`` (e.g. from :func:`mpcc.terminal_ingredients`),
     required by ``terminal="ellipsoid"`` and only used by it."""
-    backend: str = "ipopt"
+    backend: str = None
     """Solver, one of ``BACKENDS`` (``"ipopt"``, ``"fatrop"``, ``"rti"``); a failed fatrop
-    solve is retried by IPOPT.  ``"rti"`` takes ``solver_options`` ``"rti.sqp_steps"``,
+    solve is retried by IPOPT.  None (default) picks :func:`default_backend`: fatrop where this
+    CasADi build has it (it reaches IPOPT's end on every region and model tested, 2-4 x
+    faster), else IPOPT, the reference (``backend="ipopt"``); the field then holds the name
+    picked.  ``"rti"`` takes ``solver_options`` ``"rti.sqp_steps"``,
     ``"rti.damping"``, ``"rti.damping_w"``, ``"rti.hessian"``, ``"rti.stop_tol"``,
     ``"rti.lag_ratio"``, ``"rti.terminal_tol"``, ``"rti.exact_fallback"``, ``"rti.step_tol"``,
     ``"rti.qp_options"``
@@ -86,8 +109,17 @@ class MPCOptions:
     solver_options: dict = None
     """Extra options merged into the backend's option dict (``{"ipopt.tol": 1e-10}``;
     ``"fatrop.<name>"`` goes to fatrop's own options)."""
+    jit: bool = False
+    """Compile the NLP's functions to machine code with the C compiler on ``PATH`` (CasADi's
+    ``jit``, ``-O3``).  Optional, never required: measured on the paper's bicycle (N = 20), the
+    closed loop is the same bit for bit and fatrop's warm solves take 0.78-0.95 x as long, but
+    building a controller takes about 3 s instead of 0.05 s (10 s on a loaded machine), so it
+    pays off only for long runs.  ``True`` without a C
+    compiler raises ``ValueError`` when the controller is built."""
 
     def __post_init__(self):
+        if self.backend is None:
+            object.__setattr__(self, "backend", default_backend())
         check_int(self.horizon, "horizon", 1)
         check_real(self.target_weight, "target_weight", minimum=0.0)
         for name, value, allowed in (("target_cost", self.target_cost, TARGET_COSTS),
@@ -99,6 +131,8 @@ class MPCOptions:
             check_real(self.norm_epsilon, "norm_epsilon", minimum=0.0, strict=True)
         if self.max_solver_iterations is not None:
             check_int(self.max_solver_iterations, "max_solver_iterations", 1)
+        if not isinstance(self.jit, (bool, np.bool_)):
+            raise ArgumentTypeError(f"jit must be True or False, got {self.jit!r}")
         if self.solver_options is not None and not isinstance(self.solver_options, dict):
             raise ArgumentTypeError(f"solver_options must be a dict, got {type(self.solver_options).__name__}")
         if self.ingredients is not None and self.terminal != "ellipsoid":
