@@ -524,6 +524,32 @@ class RealTimeIteration:
         near = float(np.linalg.norm(warm_start.r_bar - self.mpc.model.C @ x0))
         return gap > 1e-3 and near < self.lag_ratio * gap
 
+    def _unlag(self, x0, reference, warm_start, p):
+        """The exact solve of a lagging plan, or None if it fails.
+
+        First :meth:`TrackingMPC.solve` from the previous plan; if its plan lags too
+        (it converged back to the stationary point of a robot at rest beside its
+        reference, which its own stall test, at 1e-6, does not catch), also a solve
+        from a wiggled start (:meth:`TrackingMPC._perturbed_guess`), the cheaper
+        plan kept.  Measured: on the hexagon case the warm solve alone escapes
+        where the wiggle alone does not, at M = 100 the wiggle where the warm solve
+        does not (78 exact solves in 6 iterations against 3).
+        """
+        mpc = self.mpc
+        sol = self._exact(x0, reference, warm_start)
+        sol = None if sol.fallback else sol
+        if sol is None or self._lagging(x0, reference, sol):
+            other, status, dt, its = mpc._attempt(mpc._perturbed_guess(x0, warm_start.w), None, None, p,
+                                                   x0, reference)
+            if other is not None and (sol is None or other.cost < sol.cost):
+                other.status = status
+                other.solve_time = dt + (sol.solve_time if sol is not None else 0.0)
+                other.iterations = its + (sol.iterations if sol is not None else 0)
+                sol = other
+        if sol is not None:
+            sol.status = f"rti: plan lags its reference -> exact solve: {sol.status}"
+        return sol
+
     def _exact(self, x0, reference, warm_start):
         """:meth:`TrackingMPC.solve` with its NLP backend (warm start, retries, IPOPT rescue)."""
         mpc = self.mpc
@@ -601,9 +627,8 @@ class RealTimeIteration:
         if self.lag_ratio > 0 and self._lagging(x0, reference, warm_start):
             # after a reference update, or parked beside the reference (a bicycle at
             # rest facing away from it: a stationary point the SQP step cannot leave)
-            sol = self._exact(x0, reference, warm_start)
-            if not sol.fallback:
-                sol.status = f"rti: plan lags its reference -> exact solve: {sol.status}"
+            sol = self._unlag(x0, reference, warm_start, p)
+            if sol is not None:
                 return sol
         z = self._sqp(self._guess(x0, warm_start), p, self._guess_multipliers(warm_start))
         zr, cost, problem = self._verify(z, x0, p)
