@@ -43,15 +43,18 @@ previous plan, with its retries from a perturbed start and its IPOPT rescue.
 
 What it gives up, measured (``benchmarks/bench_speed.py``, ``reproduction``;
 paper's problem, N = 20, defaults: 1 SQP step, damping 10, ``lag_ratio`` 0.7;
-2-core machine shared with other jobs, load ~0.6, 2026-12-15; timings from one
-process with the variants interleaved; the end figures are deterministic):
+2-core machine shared with other jobs, load ~0.6-0.8, 2026-12-15; timings from
+one process with the variants interleaved; the end figures are deterministic):
 
 * **Real time in every solve.**  42 of the 396 warm solves are exact solves
-  (plans lagging their reference), so the solve time is 0.187 ms median but
-  2.7 ms p95 and 13 ms max (fatrop alone: 0.53 / 3.2 / 8.2 ms; IPOPT 2.7 / 9.3 /
-  41 ms); the whole reproduction takes 0.39 s (fatrop 0.58 s, IPOPT 1.80 s).
-  With ``lag_ratio=0`` every warm solve is a real-time step (0.32 ms median
-  with 2 steps) but the closed loop stalls (below).
+  (plans lagging their reference), so the solve time is 0.19-0.23 ms median but
+  2.7-3.1 ms p95 and 13-19 ms max (fatrop alone: 0.53-0.60 / 3.2-3.5 / 8-13 ms;
+  IPOPT 2.7-3.0 / 9-11 / 41-44 ms); the whole reproduction takes 0.39-0.47 s
+  (fatrop 0.58-0.71 s, IPOPT 1.80-2.05 s).  With ``lag_ratio=0`` every warm
+  solve is a real-time step (0.32-0.35 ms median with 2 steps) but the closed
+  loop stalls (below).  Fleets: M = 100 bicycles (bench_speed's fleet, 6
+  iterations), 3 of 500 solves exact, 25-26 ms per iteration with 2 workers
+  (earlier defaults 32-36 ms).
 * **The terminal constraint's guarantee.**  In a real-time step x_N = x_bar
   holds only to first order: the rolled-out plans end a median 9e-8 (p95 0.002,
   max 0.029) from their artificial reference.  Checking it (``terminal_tol``)
@@ -86,9 +89,9 @@ process with the variants interleaved; the end figures are deterministic):
   Hexagon case (irregular hexagon, Gaussian mixture, 300 iterations, default
   MPC options): H = 1.0015 x Lloyd's, every robot within 0.0039 of its
   centroid, 333 of 1794 solves exact (without them: 1.159 x and 0.080).
-* **Speed of a real-time step.**  0.187 ms median with 1 step (2 steps: 0.32 ms,
-  against 0.45 ms for the earlier implementation of the same steps in the same
-  process, same bits).  Where it goes (one warm step, quiet machine): each HPIPM
+* **Speed of a real-time step.**  0.19-0.21 ms median with 1 step (2 steps:
+  0.32-0.35 ms, against 0.45-0.49 ms for the earlier implementation of the same
+  steps in the same process, same bits).  Where it goes (one warm step, quiet machine): each HPIPM
   QP ~55 us fixed (its workspaces are allocated per call inside CasADi's
   interface) plus ~28 us per interior-point iteration (median 3), the QP data
   ~7 us, the rollout check ~22 us, the shift ~2.5 us.  Looser HPIPM tolerances
