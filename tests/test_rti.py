@@ -244,3 +244,18 @@ def test_a_plan_that_lags_its_reference_is_replaced_by_an_exact_solve(setup, mpc
     # the next real-time step starts from the exact plan
     x1 = mpc.model.step(x0, nxt.u0)
     assert mpc.solve(x1, far, warm_start=nxt).status.startswith("rti: 1 SQP step(s)")
+
+
+def test_a_lagging_exact_solve_is_retried_from_a_wiggle(setup, mpc, monkeypatch):
+    # the warm exact solve can converge back to the parked point (its own stall test
+    # is at 1e-6): then the solve from a wiggled start decides
+    x0 = np.asarray(setup.x0[1], float)
+    parked = mpc.solve(x0, mpc.model.C @ x0)
+    far = mpc.model.C @ x0 + np.array([0.0, 0.3])
+    stuck = mpc._fallback(x0, far, parked, "parked", 0.0, 0)  # the parked plan, costed for `far`
+    stuck.success, stuck.fallback = True, False
+    monkeypatch.setattr(mpc._rti, "_exact", lambda x0, reference, warm_start: stuck)
+    nxt = mpc.solve(x0, far, warm_start=parked)
+    assert nxt.status.startswith("rti: plan lags its reference -> exact solve"), nxt.status
+    assert nxt.success and np.linalg.norm(nxt.r_bar - far) < 1e-3
+    assert mpc.model.state_violation(nxt.x_pred).max() == 0.0

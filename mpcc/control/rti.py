@@ -212,7 +212,8 @@ class RealTimeIteration:
         Solve exactly (:meth:`TrackingMPC.solve` with the NLP backend) when the
         previous plan's artificial reference r_bar is nearer the robot's position
         than ``lag_ratio`` times its distance to the reference (and that distance
-        exceeds 1e-3); default 0.7, 0 never (see the module notes).
+        exceeds 1e-3); default 0.7, 0 never (see the module notes).  A reference
+        that no admissible steady state reaches makes every solve exact.
     """
 
     def __init__(self, mpc, sqp_steps=1, damping=10.0, terminal_tol=np.inf, exact_fallback=False,
