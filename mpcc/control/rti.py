@@ -611,7 +611,9 @@ class RealTimeIteration:
             Reference position r.
         warm_start : MPCSolution, optional
             The previous solution: its plan is the linearisation point of the SQP
-            step.  Without it, the NLP backend solves in full.
+            step.  Without it, and when its plan lags the reference (``lag_ratio``),
+            the NLP backend solves in full (status ``"rti: plan lags its
+            reference -> exact solve: ..."`` in the second case).
 
         Returns
         -------
