@@ -80,7 +80,9 @@ one process with the variants interleaved; the end figures are deterministic):
   (positions + 0.02 N(0, 1), seeds 1..11): defaults H(100) = 1.00002 x 1/24,
   max grid distance 0.0020 (goal 1.002 and 0.01: met), all 12 starts met (H at
   most 1.0001 x, distance at most 0.0036); fatrop 1.000005 x and 0.0009.
-  ``lag_ratio`` 0.5 or 1.0: 11 of 12 met; 2 SQP steps: 12 of 12, 0.31-0.33 ms.
+  ``lag_ratio`` 0.5 or 1.0: 11 of 12 met; damping 7, 15 or 20: 12 of 12, 5: 9
+  of 12; 2 SQP steps: 12 of 12, 0.31-0.33 ms; 1 step without exact solves: 0 of
+  12 (median 1.085 x, 0.128).
   Without exact solves (``lag_ratio=0``) the closed loop is chaotic and mostly
   stalls: 2 steps (the earlier default) 1.0019 x and 0.0165 from the paper's
   start but 0 of 6 perturbed starts met (median 1.06 x and 0.11: a robot parks
