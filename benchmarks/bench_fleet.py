@@ -48,7 +48,8 @@ import time
 import numpy as np
 
 import mpcc
-from mpcc.experiments.paper import PAPER_MPC_OPTIONS, default_backend, paper_setup
+from mpcc.control.options import default_backend
+from mpcc.experiments.paper import PAPER_MPC_OPTIONS, paper_setup
 
 REFERENCE_BACKEND = "ipopt"
 FLEET_SIZES = (4, 25, 100)

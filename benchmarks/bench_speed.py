@@ -71,7 +71,7 @@ def _stats(samples, scale=1.0):
     s = scale * np.asarray(samples, dtype=float)
     if s.size == 0:
         return None
-    return {"median": float(np.median(s)), "p95": float(np.percentile(s, 95)),
+    return {"median": float(np.median(s)), "mean": float(s.mean()), "p95": float(np.percentile(s, 95)),
             "min": float(s.min()), "max": float(s.max()), "n": int(s.size)}
 
 
@@ -463,7 +463,7 @@ def run(quick=None):
         out["tails"] = tails(iterations=10, repeats=1)
     else:
         out["reproduction"] = reproduction(repeats=2, iterations=100, perturbed=5)
-        out["fleets"] = fleets(sizes=SIZES, iterations=4)
+        out["fleets"] = fleets(sizes=SIZES, iterations=8)
         out["hexagon"] = hexagon(iterations=300)
         out["batched"] = batched()
         out["tails"] = tails(iterations=100, repeats=3)
@@ -472,11 +472,12 @@ def run(quick=None):
     cores = fl["cores"]
     big = fl["sizes"].get("100")
     targets = {}
-    default = "fatrop" if "fatrop" in rep else "ipopt"
+    default = mpcc.MPCOptions().backend  # what backend=None picks
     targets["12_reproduction_default_ratio"] = {
         "measured": rep[default]["wall_ratio_to_ipopt"], "target": 0.25, "backend": default,
         "median_s": rep[default]["wall_s"]["median"], "baseline": "ipopt, same run",
         "baseline_median_s": rep["ipopt"]["wall_s"]["median"],
+        "rti_ratio_to_ipopt": rep["rti"]["wall_ratio_to_ipopt"] if "rti" in rep else None,
         "met": (not quick) and rep[default]["wall_ratio_to_ipopt"] <= 0.25}
     if "rti" in rep:
         r = rep["rti"]
@@ -507,7 +508,9 @@ def run(quick=None):
                 "baseline_ipopt_ms": big["ipopt/serial"]["iteration_ms"]["median"],
                 "met": (not quick) and big[f"rti/{cores}"]["iteration_ms"]["median"] <= 20.0}
     if "exponent" in fl:
-        targets["12_growth_exponent"] = {"measured": fl["exponent"], "target": "about 1 (linear)",
+        targets["12_growth_exponent"] = {"measured": fl["exponent"][f"fatrop/{cores}"],
+                                         "target": "about 1 (linear)", "by_mode": fl["exponent"],
+                                         "baseline": "slope of log(median iteration) over log(M), M = 4..400",
                                          "met": None}
     targets["12_hexagon_ratio"] = {
         "measured": hx["ratio"], "target": TARGETS["hexagon_ratio"],
@@ -521,7 +524,7 @@ def run(quick=None):
             continue
         old, new = t["old"]["iterations"], t["new"]["iterations"]
         targets[f"12_tails_{b}"] = {
-            "measured": new["p95"], "target": "p95 and max solver iterations below the old start's",
+            "measured": new["p95"], "target": "p95 and max solver iterations below the old start's, adopted by TrackingMPC",
             "baseline": old["p95"], "baseline_is": "the old start (shifted plan), same problems, same run",
             "median_before": old["median"], "median_after": new["median"],
             "max_before": old["max"], "max_after": new["max"],
@@ -529,12 +532,14 @@ def run(quick=None):
             "ms_max_before": t["old"]["ms"]["max"], "ms_max_after": t["new"]["ms"]["max"],
             "other_local_optimum": t["cost_new_minus_old"]["other_local_optimum"],
             "problems": t["problems"], "adopted": bool(mpcc.TrackingMPC._jump_start),
-            "met": (not quick) and new["p95"] < old["p95"] and new["max"] < old["max"]}
+            "improved": bool(new["p95"] < old["p95"] and new["max"] < old["max"]),
+            "met": (not quick) and bool(mpcc.TrackingMPC._jump_start) and new["p95"] < old["p95"]
+                   and new["max"] < old["max"]}
     bt = out["batched"]
     targets["12_batched_call_ratio"] = {
-        "measured": bt["ratio"], "target": "< 1 (one mapped call faster than the loop)",
+        "measured": bt["ratio"], "target": "<= 0.9 (the issue measured 0.88: 87 -> 77 ms)",
         "baseline": f"per-robot loop of the same {bt['M']} solves, same run: {bt['loop_ms']['median']:.1f} ms",
-        "bit_identical": bt["bit_identical"], "met": (not quick) and bt["bit_identical"] and bt["ratio"] < 1.0}
+        "bit_identical": bt["bit_identical"], "met": (not quick) and bt["bit_identical"] and bt["ratio"] <= 0.9}
     out["targets"] = targets
     return out
 

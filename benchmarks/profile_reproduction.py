@@ -28,7 +28,8 @@ import pstats
 import sys
 
 import mpcc
-from mpcc.experiments.paper import PAPER_MPC_OPTIONS, default_backend
+from mpcc.control.options import default_backend
+from mpcc.experiments.paper import PAPER_MPC_OPTIONS
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from bench_fleet import fleet_setup  # sibling script, not a package
