@@ -51,6 +51,7 @@ _EXPORTS = {
     "box_polytope": "control.models",
     "check_position_invariance": "control.models",
     "MPCOptions": "control.options",
+    "default_backend": "control.options",
     "TrackingMPC": "control.mpc",
     "MPCSolution": "control.mpc",
     "ClosedLoop": "control.mpc",

@@ -16,7 +16,7 @@ from .models import (
                        check_position_invariance,
 )
 from .mpc import ClosedLoop, MPCSolution, TrackingMPC, available_backends, closed_loop
-from .options import MPCOptions
+from .options import MPCOptions, default_backend
 
 # Lemma 4 and Algorithm 2 import cvxpy and scipy.stats (about 2.5 s): loaded on first
 # use, so that a TrackingMPC (e.g. in a worker process) does not pay for them.
@@ -35,6 +35,6 @@ def __getattr__(name):
 
 __all__ = ["Bicycle", "ClosedLoop", "DragDoubleIntegrator", "MPCOptions", "MPCSolution", "Model",
            "NotStabilizableError", "TerminalCertificate", "TerminalIngredients", "TrackingMPC", "Unicycle",
-           "available_backends", "box_polytope", "check_position_invariance", "closed_loop",
+           "available_backends", "box_polytope", "check_position_invariance", "closed_loop", "default_backend",
            "closed_loop_trajectories", "linearise", "remainder_bounds", "terminal_ingredients",
            "verify_terminal_set"]
