@@ -19,12 +19,11 @@ import numpy as np
 import pytest
 
 import mpcc
-from mpcc.experiments.paper import PAPER_MPC_OPTIONS, paper_setup
+from mpcc.experiments.paper import paper_setup
 from mpcc.fleet import agents as agents_module
+from paper_fleet import K, N, run_paper_fleet
 
 HERE = os.path.join(os.path.dirname(__file__), "data")
-K = 4
-N = 10
 
 
 @pytest.fixture(scope="module")
@@ -32,19 +31,14 @@ def setup():
     return paper_setup(horizon=N)
 
 
-def _run(setup, **kw):
-    return mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=K, horizon=N,
-                              backend="fatrop", progress=False, **PAPER_MPC_OPTIONS, **kw)
-
-
 @pytest.fixture(scope="module")
 def unbounded(setup):
-    return _run(setup, time_limit=float("inf"))
+    return run_paper_fleet(setup, time_limit=float("inf"))
 
 
 @pytest.mark.parametrize("kw", [{}, {"parallel": 2}, {"time_limit": 5.0}], ids=["default", "threads", "5s"])
 def test_bounded_runs_are_the_unbounded_run_bit_for_bit(setup, unbounded, kw):
-    res = _run(setup, **kw)
+    res = run_paper_fleet(setup, **kw)
     for name, a in unbounded._arrays().items():
         if name != "solve_times":
             np.testing.assert_array_equal(getattr(res, name), a, err_msg=name)
@@ -64,7 +58,7 @@ def test_a_solve_past_the_limit_is_abandoned_recorded_and_survived(setup, unboun
     monkeypatch.setattr(agents_module.Agent, "plan", slow_plan)
     t0 = time.perf_counter()
     with pytest.warns(RuntimeWarning, match="did not return within 1 s"):
-        res = _run(setup, time_limit=1.0)
+        res = run_paper_fleet(setup, time_limit=1.0)
     assert time.perf_counter() - t0 < 4.5, "the fleet waited for the abandoned solve"
     assert res.iterations == K
     (ev,) = res.metadata["worker_events"]
@@ -139,8 +133,8 @@ def test_a_real_fatrop_hang_is_abandoned_in_process():
 def test_time_limit_is_checked(setup):
     for bad in (0.0, -1.0):
         with pytest.raises(ValueError, match="time_limit"):
-            _run(setup, time_limit=bad)
+            run_paper_fleet(setup, time_limit=bad)
     with pytest.raises(TypeError, match="time_limit"):
-        _run(setup, time_limit="10")
+        run_paper_fleet(setup, time_limit="10")
     with pytest.raises(ValueError, match="finite with workers"):
-        _run(setup, workers=1, time_limit=float("inf"))
+        run_paper_fleet(setup, workers=1, time_limit=float("inf"))

@@ -16,13 +16,12 @@ import numpy as np
 import pytest
 
 import mpcc
-from mpcc.experiments.paper import PAPER_MPC_OPTIONS, paper_setup
+from mpcc.experiments.paper import paper_setup
 from mpcc.fleet import workers as workers_module
 from mpcc.fleet.workers import WorkerPool, resolve_workers
+from paper_fleet import K, N, run_paper_fleet
 
 HERE = os.path.join(os.path.dirname(__file__), "data")
-K = 4
-N = 10
 SKIP = {"solve_times"}  # measured, not computed
 
 
@@ -31,18 +30,13 @@ def setup():
     return paper_setup(horizon=N)
 
 
-def _run(setup, **kw):
-    return mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=K, horizon=N,
-                              backend="fatrop", progress=False, **PAPER_MPC_OPTIONS, **kw)
-
-
 @pytest.fixture(scope="module")
 def serial(setup):
-    return _run(setup)
+    return run_paper_fleet(setup)
 
 
 def test_workers_give_the_serial_result_bit_for_bit(setup, serial):
-    par = _run(setup, workers=2)
+    par = run_paper_fleet(setup, workers=2)
     for name, a in serial._arrays().items():
         if name not in SKIP:
             np.testing.assert_array_equal(getattr(par, name), a, err_msg=name)
@@ -55,7 +49,7 @@ def test_a_solve_past_the_time_limit_is_killed_recorded_and_survived(setup, seri
     # robot 0's solve at iteration 2 sleeps 60 s in its worker (robots 0 and 1 share it)
     monkeypatch.setattr(workers_module, "_TEST_DELAYS", {(2, 0): 60.0})
     t0 = time.perf_counter()
-    res = _run(setup, workers=2, time_limit=1.5)
+    res = run_paper_fleet(setup, workers=2, time_limit=1.5)
     wall = time.perf_counter() - t0
     assert wall < 30, f"the fleet stalled: {wall:.1f} s"
     assert res.iterations == K
@@ -113,17 +107,17 @@ def test_a_real_fatrop_hang_is_killed():
 
 def test_worker_arguments_are_checked(setup):
     with pytest.raises(ValueError, match="workers"):
-        _run(setup, workers=0)
+        run_paper_fleet(setup, workers=0)
     with pytest.raises(ValueError, match="workers"):
-        _run(setup, workers="many")
+        run_paper_fleet(setup, workers="many")
     with pytest.raises(TypeError, match="workers"):
-        _run(setup, workers=1.5)
+        run_paper_fleet(setup, workers=1.5)
     with pytest.raises(ValueError, match="time_limit"):
-        _run(setup, workers=1, time_limit=-1.0)
+        run_paper_fleet(setup, workers=1, time_limit=-1.0)
     with pytest.raises(ValueError, match="not both"):
-        _run(setup, workers=2, parallel=2)
+        run_paper_fleet(setup, workers=2, parallel=2)
     with pytest.raises(ValueError, match="safety_radius"):
-        _run(setup, workers=2, safety_radius=0.01)
+        run_paper_fleet(setup, workers=2, safety_radius=0.01)
     assert resolve_workers(None, 4) is None
     assert resolve_workers(8, 4) == 4
     assert 1 <= resolve_workers("auto", 4) <= 4
