@@ -34,6 +34,8 @@ works in notebooks).  POSIX only.
 from __future__ import annotations
 
 import dataclasses
+import functools
+import math
 import os
 import pickle
 import shutil
@@ -127,21 +129,28 @@ def _pack(sol):
     return scalars, layout, data
 
 
-def _unpack(packed):
+@functools.lru_cache(maxsize=1)
+def _solution_fields():
     from mpcc import MPCSolution
 
+    return MPCSolution, frozenset(f.name for f in dataclasses.fields(MPCSolution))
+
+
+def _unpack(packed):
+    """The MPCSolution of :func:`_pack`, its arrays views of one writable copy of the buffer."""
+    MPCSolution, names = _solution_fields()
     scalars, layout, data = packed
-    flat = np.frombuffer(data, dtype=np.float64)
-    values, at = dict(scalars), 0
+    flat = np.frombuffer(data, dtype=np.float64).copy()
+    fields, extra, at = {}, {}, 0
+    for key, value in scalars.items():
+        (fields if key in names else extra)[key] = value
     for name, shape in layout:
-        n = int(np.prod(shape, dtype=int))
-        values[name] = flat[at:at + n].reshape(shape).copy()
+        n = math.prod(shape)
+        (fields if name in names else extra)[name] = flat[at:at + n].reshape(shape)
         at += n
-    names = {f.name for f in dataclasses.fields(MPCSolution)}
-    sol = MPCSolution(**{k: v for k, v in values.items() if k in names})
-    for k, v in values.items():
-        if k not in names:
-            setattr(sol, k, v)  # e.g. the real-time iteration's SQP iterate
+    sol = MPCSolution(**fields)
+    for k, v in extra.items():
+        setattr(sol, k, v)  # e.g. the real-time iteration's SQP iterate
     return sol
 
 
