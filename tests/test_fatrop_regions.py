@@ -91,15 +91,17 @@ def test_row_order_is_gap_then_path_per_stage():
 
 def test_a_backend_that_cannot_take_the_problem_falls_back_with_one_warning(monkeypatch, capfd):
     model = Bicycle().with_region(REGIONS["pentagon"])
-    original = TrackingMPC._solver_options
+    from mpcc.control import backends
 
-    def broken(self, backend):    # equality flags that no OCP structure matches
-        opts = original(self, backend)
+    original = backends.solver_options
+
+    def broken(backend, *args):    # equality flags that no OCP structure matches
+        opts = original(backend, *args)
         if backend == "fatrop":
             opts["equality"] = [not e for e in opts["equality"]]
         return opts
 
-    monkeypatch.setattr(TrackingMPC, "_solver_options", broken)
+    monkeypatch.setattr(backends, "solver_options", broken)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         mpc = TrackingMPC(model, horizon=5, backend="fatrop")

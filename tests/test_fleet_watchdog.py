@@ -18,7 +18,6 @@ import time
 import numpy as np
 import pytest
 
-import mpcc
 from mpcc.experiments.paper import paper_setup
 from mpcc.fleet import agents as agents_module
 from paper_fleet import K, N, run_paper_fleet

@@ -4,10 +4,8 @@
 and the reference r as parameters) and :meth:`TrackingMPC.solve` is a cheap,
 stateless call apart from an explicit warm start, so one object serves every
 robot that shares a model.  The transcription lives in :mod:`mpcc.control.ocp`,
-the settings in :class:`mpcc.MPCOptions`; the backends are IPOPT (the reference)
-and fatrop (a structure-exploiting interior-point solver shipped as a CasADi
-plugin).  What is known about their failure modes is written up in the
-documentation's backend notes (``docs/backend_notes.md``).
+the settings in :class:`mpcc.MPCOptions`, the NLP solvers (IPOPT, the reference,
+and fatrop) in :mod:`mpcc.control.backends`.
 
 Solver outcomes are data, not exceptions: a failed solve returns the shifted
 previous plan (followed by the terminal law) with ``success=False`` and
@@ -16,10 +14,7 @@ previous plan (followed by the terminal law) with ``success=False`` and
 
 from __future__ import annotations
 
-import contextlib
-import io
 import time
-import warnings
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -27,6 +22,7 @@ import numpy as np
 
 from .._casadi import Buffered
 from .._validate import ArgumentTypeError, check_weight
+from .backends import NLPSolvers
 from .models import Model
 from .ocp import build_stage_ocp
 from .options import BACKENDS, TARGET_COSTS, TERMINALS, MPCOptions
@@ -35,8 +31,6 @@ __all__ = ["BACKENDS", "ClosedLoop", "MPCSolution", "TARGET_COSTS", "TERMINALS",
            "closed_loop", "default_norm_epsilon"]
 
 _FEAS_TOL = 1e-6
-# fatrop's rank threshold of the stage-equality LU; see docs/backend_notes.md
-_FATROP_LU_TOL = 1e-4
 
 
 NORM_EPSILON_SCALE = 1e-3
@@ -61,26 +55,6 @@ def default_norm_epsilon(model):
     lo, hi = model.position_bounds()
     diag = float(np.linalg.norm(hi - lo))
     return NORM_EPSILON_SCALE * diag if np.isfinite(diag) and diag > 0 else NORM_EPSILON_SCALE
-
-
-def _jit_options():
-    """CasADi's options compiling an NLP's functions with the C compiler on PATH (``jit=True``)."""
-    import shutil
-
-    cc = shutil.which("gcc") or shutil.which("cc")
-    if cc is None:
-        raise ValueError("jit=True needs a C compiler (gcc or cc on PATH); none was found. "
-                         "jit is optional: build without it")
-    return {"jit": True, "compiler": "shell", "jit_options": {"compiler": cc, "flags": ["-O3"]}}
-
-
-def _casadi_reason(exc):
-    """The informative line of a CasADi error (its assertion text, not the call chain)."""
-    lines = [ln.strip() for ln in str(exc).splitlines() if ln.strip()]
-    for ln in lines:
-        if not ln.startswith(".../") and "Error calling" not in ln:
-            return ln[:300]
-    return lines[-1][:300] if lines else type(exc).__name__
 
 
 @dataclass
@@ -221,16 +195,17 @@ class TrackingMPC:
         # Only the chosen backend is built now.  IPOPT, the rescue of a failed fatrop
         # solve, is built on the first failure: most fatrop runs never need it, and
         # building it is a third of the start-up of a short run.
-        self._solvers, self._buffers = {}, {}
-        self.backend_fallback = None   # why the requested backend was replaced, if it was
+        self._nlp = NLPSolvers(self.ocp, model, self.options)
         # the NLP solver of the full solves: the backend itself or, for "rti" (whose cold
         # starts need one), fatrop where this CasADi build has it, else IPOPT
         self._nlp_name = self.backend
         if self.backend == "rti":
             self._nlp_name = "fatrop" if ca.has_nlpsol("fatrop") else "ipopt"
-        self._buffer(self._nlp_name)   # a backend that cannot take the problem switches to IPOPT
+        self._nlp.buffer(self._nlp_name, stacklevel=4)   # a backend that cannot take it: IPOPT
         if self.backend_fallback is not None:
             self._nlp_name = "ipopt"
+            if self.backend != "rti":   # rti keeps its steps; only its cold starts move to IPOPT
+                self.options = self.options.replace(backend="ipopt")
         self._steady_eval = Buffered(self.ocp.xbar)
         self._step_eval = Buffered(model.function)
         self._rti = None
@@ -260,94 +235,19 @@ class TrackingMPC:
     solver_options = property(lambda self: dict(self.options.solver_options or {}),
                               doc="dict: extra solver options.")
 
-    # ---------------------------------------------------------------- backends
     def _buffer(self, name):
-        """The solver ``name`` with its evaluation buffer, built on first use.
+        """The NLP solver ``name`` bound to its evaluation buffer (see :class:`NLPSolvers`)."""
+        return self._nlp.buffer(name)
 
-        CasADi's buffer interface evaluates on preallocated NumPy arrays:
-        converting NumPy inputs to DM costs ~50 us each, a third of a warm
-        fatrop solve.
-        """
-        if name not in self._buffers:
-            solver = self._make_solver(name)
-            if name != "ipopt" and self.backend_fallback is not None:
-                name = "ipopt"   # the backend could not take the problem; IPOPT replaced it
-            self._solvers[name] = solver
-            self._buffers[name] = self._make_buffer(solver)
-        return self._buffers[name]
+    @property
+    def _solvers(self):
+        """dict of str -> casadi.Function: the NLP solvers built so far."""
+        return self._nlp.solvers
 
-    def _solver_options(self, backend):
-        cap = self.max_solver_iterations
-        if backend == "ipopt":
-            # warm-start settings also serve cold starts from the hold guess: measured
-            # on the bicycle, mu_init = 1e-3 converged more often than IPOPT's default 0.1
-            opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.sb": "yes",
-                    "ipopt.max_iter": cap or 300,
-                    "ipopt.warm_start_init_point": "yes",
-                    "ipopt.warm_start_bound_push": 1e-6,
-                    "ipopt.warm_start_mult_bound_push": 1e-6,
-                    "ipopt.mu_init": 1e-3,
-                    "ipopt.tol": 1e-9}
-            if self.model.steady_function is None:
-                # the implicit (4h) x_bar = f(x_bar, u_bar) is rank-deficient for a robot at
-                # rest (a differential drive's px and py rows both point along its heading):
-                # with IPOPT's on-demand regularisation its cold starts ended in
-                # Error_In_Step_Computation / Search_Direction_Becomes_Too_Small (6 of 2400
-                # solves of the issue-10 pentagon fleet); regularising every step fixed them
-                opts["ipopt.perturb_always_cd"] = "yes"
-        else:
-            # fatrop detects the OCP structure from the stage-ordered problem.  It has
-            # no warm_start_init_point option (casadi 3.8.2 rejects it at the first
-            # call); a small initial barrier makes a warm start count: measured on the
-            # bicycle closed loop, mu_init = 1e-6 takes 2-3 iterations near convergence
-            # against 3-4 for 1e-4.  A failed fatrop solve is retried by IPOPT.
-            #
-            # linsol_lu_fact_tol is the pivot threshold of the LU that decides the rank
-            # of each stage's equality Jacobian (x_0 = x0, and the terminal
-            # x_N = x_bar(w) propagated backwards through the dynamics) before fatrop
-            # projects the Hessian onto its null space.  With the default threshold
-            # some warm starts make fatrop 1.1.8 loop forever in the inertia
-            # correction of its first iteration (see
-            # docs/backend_notes.md); 1e-4 lets it classify that block as rank-deficient and
-            # regularise it (delta_c).  Measured: the 25-robot case hangs with
-            # <= 1e-5, the 100-robot case with <= 1e-4; >= 2e-4 makes fatrop part
-            # from IPOPT's local optimum in the unit tests, hence 1e-4 (a partial
-            # mitigation, documented as such).
-            opts = {"structure_detection": "auto", "equality": self.ocp.equality,
-                    "print_time": False, "expand": True,
-                    "fatrop": {"print_level": 0, "max_iter": cap or 300, "tol": 1e-8,
-                               "mu_init": 1e-6, "linsol_lu_fact_tol": _FATROP_LU_TOL}}
-        if self.options.jit:
-            opts.update(_jit_options())
-        prefix = backend + "."
-        for key, val in self.solver_options.items():
-            if backend == "fatrop" and key.startswith(prefix):
-                opts["fatrop"][key[len(prefix):]] = val
-            elif key.startswith(prefix) or "." not in key:
-                opts[key] = val
-        return opts
-
-    def _make_buffer(self, solver):
-        fixed = {"lbx": self.ocp.lbx, "ubx": self.ocp.ubx, "lbg": self.ocp.lbg, "ubg": self.ocp.ubg}
-        return Buffered(solver, fixed)
-
-    def _make_solver(self, backend):
-        # CasADi reports fatrop's structure detection row by row on sys.stderr; the
-        # outcome is summarised in one warning instead (a flood helps nobody)
-        log = io.StringIO()
-        try:
-            with contextlib.redirect_stderr(log), contextlib.redirect_stdout(log):
-                return ca.nlpsol(f"mpc_{backend}", backend, self.ocp.nlp, self._solver_options(backend))
-        except RuntimeError as exc:
-            if backend == "ipopt":
-                raise ValueError(f"could not build the {backend} solver: {exc}") from exc
-            reason = _casadi_reason(exc)
-        self.backend_fallback = (f"backend {backend!r} cannot take this problem ({reason}); "
-                                 f"solving with IPOPT instead")
-        warnings.warn(self.backend_fallback, RuntimeWarning, stacklevel=5)
-        if self.options.backend != "rti":   # rti keeps its steps; only its cold starts move to IPOPT
-            self.options = self.options.replace(backend="ipopt")
-        return self._make_solver("ipopt")
+    @property
+    def backend_fallback(self):
+        """str or None: why the requested backend was replaced by IPOPT, if it was."""
+        return self._nlp.fallback
 
     # ------------------------------------------------------------------ solve
     def _terminal_law(self, x, x_bar, u_bar):
