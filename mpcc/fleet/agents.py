@@ -167,7 +167,7 @@ class LocalFleet:
     time_limit : float
         Seconds one solve may take; ``inf`` solves in the calling thread (one
         group) or a plain thread pool, unbounded.  A finite limit runs the solves
-        in daemon threads (:func:`mpcc.fleet.watchdog.bounded_plans`): a solve past
+        in daemon threads (:class:`mpcc.fleet.watchdog.SolverThreads`): a solve past
         it is abandoned, its robot applies its fallback plan and the event is
         recorded; without such an event the result is the unbounded run's bit for bit.
     start : int
@@ -179,12 +179,20 @@ class LocalFleet:
         self.groups = groups
         self.time_limit = float(time_limit)
         self.k = int(start)
-        self.events = []
-        self._pool = None
-        if len(groups) > 1 and self.time_limit == float("inf"):
+        self._pool = self._threads = None
+        if self.time_limit != float("inf"):
+            from .watchdog import SolverThreads
+
+            self._threads = SolverThreads(agents, groups, self.time_limit, self._replace_controller)
+        elif len(groups) > 1:
             from concurrent.futures import ThreadPoolExecutor
 
             self._pool = ThreadPoolExecutor(max_workers=len(groups))
+
+    @property
+    def events(self):
+        """list of dict: the solves abandoned past the time limit (see :class:`SolverThreads`)."""
+        return [] if self._threads is None else list(self._threads.events)
 
     def act(self, references, cells=None):
         """Step every agent towards its reference.
@@ -201,12 +209,8 @@ class LocalFleet:
         """
         cells = [None] * len(self.agents) if cells is None else cells
         self.k += 1
-        if self.time_limit != float("inf"):
-            from .watchdog import bounded_plans
-
-            plans, events = bounded_plans(self.agents, self.groups, references, cells, self.time_limit,
-                                          self.k - 1, self._replace_controller)
-            self.events += events
+        if self._threads is not None:
+            plans = self._threads.plans(references, cells, self.k - 1)
             return [ag.apply(sol) for ag, sol in zip(self.agents, plans)]
         if self._pool is None:
             return [ag.act(references[i], cells[i]) for i, ag in enumerate(self.agents)]
@@ -229,7 +233,9 @@ class LocalFleet:
         return {"workers": None, "worker_events": list(self.events)}
 
     def close(self):
-        """Shut the thread pool down."""
+        """Shut the threads down."""
         if self._pool is not None:
             self._pool.shutdown()
             self._pool = None
+        if self._threads is not None:
+            self._threads.close()
