@@ -42,6 +42,10 @@ class Recorder:
         nx, nu = robot_models[0].nx, robot_models[0].nu
         self.K, self.M, self.N = K, M, horizon
         self.models = robot_models
+        groups = {}
+        for i, m in enumerate(robot_models):
+            groups.setdefault(id(m), (m, []))[1].append(i)
+        self._by_model = [(m, np.array(r)) for m, r in groups.values()]
         self.record_predictions = record_predictions
         self.metadata = metadata
         n_pred = horizon + 1 if record_predictions else 0
@@ -112,8 +116,9 @@ class Recorder:
                 a["predictions"][k, i] = np.asarray(sol.x_pred, float)
                 a["planned_inputs"][k, i] = np.asarray(sol.u_pred, float)
             a["artificial_references"][k, i] = np.asarray(sol.r_bar, float).reshape(2)
-            a["state_violation"][k + 1, i] = self.models[i].state_violation(x_next)
-            a["input_violation"][k, i] = self.models[i].input_violation(u0)
+        for model, robots in self._by_model:   # the violations robot by robot, a model at a time
+            a["state_violation"][k + 1, robots] = model.state_violation(a["states"][k + 1, robots])
+            a["input_violation"][k, robots] = model.input_violation(a["inputs"][k, robots])
 
     def record_iterate(self, k, positions, centroids, cost, updated, references, errors):
         """Lines 8-10 of iteration k: the new iterate, its partition and the gate's outcome."""
