@@ -112,9 +112,10 @@ class FleetResult:
     # -- derived sizes ------------------------------------------------------
     @property
     def timeouts(self) -> np.ndarray:
-        """(K, M) bool: the robot's solve was cut off by a worker time limit (its worker
-        process was killed and restarted; the robot applied its fallback plan).  Only
-        runs with ``workers=`` have them; the events are in ``metadata["worker_events"]``."""
+        """(K, M) bool: the robot's solve was cut off by the time limit (``time_limit`` of
+        :func:`mpcc.simulate_mpcc`: abandoned in its thread, or its worker process killed and
+        restarted); the robot applied its fallback plan.  The events are in
+        ``metadata["worker_events"]``."""
         return np.char.startswith(np.asarray(self.statuses, dtype=str), "timeout")
 
     @property
