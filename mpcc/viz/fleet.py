@@ -121,6 +121,17 @@ def plot_snapshots(result, iterations=(1, 10, 20, 100), axes=None, density=None)
     return np.asarray(axes)
 
 
+def _update_iterates(result):
+    """The iterates a reference update acted on (the gate of iteration k acts on iterate k + 1)."""
+    return np.flatnonzero(result.updated) + 1
+
+
+def _mark_updates(ax, k, values, label):
+    """Reference updates as ticks at (k, values); nothing when there are none."""
+    if len(k):
+        ax.plot(k, values, "|", color=REFERENCE_COLOR, ms=9, mew=1.2, label=label)
+
+
 def plot_cost_history(result, ax=None, optimal_cost=None):
     """Figure 2: the coverage cost H(p(k)) over the iterations.
 
@@ -143,10 +154,8 @@ def plot_cost_history(result, ax=None, optimal_cost=None):
     ax = new_axes(ax, figsize=(6, 3.5))
     k = np.arange(result.iterations + 1)
     ax.plot(k, result.costs, "-", color=ROBOT_COLOR, lw=1.5, label="coverage cost $H$")
-    upd = np.flatnonzero(result.updated) + 1  # the gate of iteration k acts on iterate k + 1
-    if upd.size:
-        ax.plot(upd, result.costs[upd], "|", color=REFERENCE_COLOR, ms=9, mew=1.2,
-                label=f"reference update ({upd.size})")
+    upd = _update_iterates(result)
+    _mark_updates(ax, upd, result.costs[upd], f"reference update ({upd.size})")
     opt = optimal_cost if optimal_cost is not None else result.metadata.get("optimal_cost")
     if opt is not None:
         ax.axhline(opt, ls="--", color="0.3", lw=1, label=f"optimum {opt:.5f}")
@@ -182,11 +191,10 @@ def plot_cost_gap(result, ax=None, optimal_cost=None):
     opt = optimal_cost if optimal_cost is not None else result.metadata.get("optimal_cost")
     plot_cost(result.costs, optimum=opt, ax=ax, log=True, color=ROBOT_COLOR,
               label="$H$")
-    upd = np.flatnonzero(result.updated) + 1
+    upd = _update_iterates(result)
     gap = result.costs - (opt or 0.0)
     keep = upd[gap[upd] > 0]
-    if keep.size:
-        ax.plot(keep, gap[keep], "|", color=REFERENCE_COLOR, ms=9, mew=1.2, label="reference update")
+    _mark_updates(ax, keep, gap[keep], "reference update")
     ax.set_xlabel("iteration $k$")
     ax.set_title("gap to the optimum (log scale)" if opt is not None else "coverage cost (log scale)")
     ax.grid(alpha=0.3, which="both")
