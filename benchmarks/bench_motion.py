@@ -135,6 +135,7 @@ def measure(name, options=None, iterations=None):
         "lloyd_iterations_to_1pct": m["baseline_iterations_to_1pct"],
         "time_averaged_H_over_lloyd": m["mean_cost_ratio_to_baseline"],
         "wall_s": round(wall, 2), "failures": int((~res.success).sum()),
+        "reference_update": res.metadata["reference_update"],
         "proposition1": None if moving else bool(mpcc.check_proposition1(res, density=density).holds),
     }
 
@@ -211,7 +212,11 @@ def main():
     ap.add_argument("--options", default="{}", help="JSON options of an extra setting 'custom'")
     ap.add_argument("--iterations", type=int, default=None)
     args = ap.parse_args()
-    settings = {"before": BEFORE, "after": AFTER, "custom": json.loads(args.options)}
+    settings = {"before": BEFORE, "after": AFTER, "custom": json.loads(args.options),
+                # moving densities: the references of the current centroids (the rule before
+                # "predicted" became the default for a TimeVaryingDensity)
+                "before-centroids": dict(BEFORE, reference_update="centroids"),
+                "after-centroids": dict(AFTER, reference_update="centroids")}
     for name in args.cases.split(","):
         for label in args.settings.split(","):
             row = measure(name, settings[label], args.iterations)

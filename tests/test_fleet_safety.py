@@ -104,7 +104,8 @@ def test_time_varying_costs_centroids_and_reference_rules():
     model = mpcc.Bicycle()
     x0 = _fleet(model, 5, 0.05, 7)
     phi = _moving()
-    res = mpcc.simulate_mpcc(model, x0, Q, density=phi, iterations=4, horizon=5, progress=False)
+    res = mpcc.simulate_mpcc(model, x0, Q, density=phi, iterations=4, horizon=5, progress=False,
+                             reference_update="centroids")
     dt = model.Ts
     assert res.metadata["dt"] == dt and res.metadata["reference_update"] == "centroids"
     for k in range(res.iterations + 1):

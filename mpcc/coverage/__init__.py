@@ -37,6 +37,7 @@ from .time_varying import (
     MovingGaussianMixture,
     TimeVaryingDensity,
     coverage_cost_over_time,
+    predicted_centroids,
     tracking_lloyd,
 )
 
@@ -45,7 +46,7 @@ __all__ = ["BufferedCell", "COINCIDENCE_TOL", "ConvexPolygon", "GPDensity", "Gau
            "MovingGaussianMixture", "POSITION_TOL", "Partition", "Proposition1Report", "TimeVaryingDensity",
            "UniformDensity", "buffered_voronoi_cells", "centroids", "check_proposition1", "check_separation",
            "coverage_cost", "coverage_cost_over_time", "damped_lloyd_map", "evaluate_density", "lloyd",
-           "lloyd_map", "one_at_a_time_map", "partition", "speed_limited_map", "tracking_lloyd",
+           "lloyd_map", "one_at_a_time_map", "partition", "predicted_centroids", "speed_limited_map", "tracking_lloyd",
            "triangle_quadrature", "validate_positions", "voronoi_cells"]
 
 

@@ -14,6 +14,8 @@ iteration k with ``Φ(·, t_k)``, ``t_k = k dt``. The baselines it is compared
 with are here too: :func:`tracking_lloyd` (single integrators moving toward the
 current centroids, at most ``max_step`` per step) and
 :func:`coverage_cost_over_time` (the cost of given, e.g. fixed, positions).
+:func:`predicted_centroids` rolls that fleet out over the coming steps: the
+references of ``simulate_mpcc(..., reference_update="predicted")``.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ import numpy as np
 
 from .density import GaussianMixture, evaluate_density
 
-__all__ = ["TimeVaryingDensity", "MovingGaussianMixture", "tracking_lloyd", "coverage_cost_over_time"]
+__all__ = ["TimeVaryingDensity", "MovingGaussianMixture", "tracking_lloyd", "predicted_centroids",
+           "coverage_cost_over_time"]
 
 
 def _check_time(t):
@@ -270,11 +273,42 @@ def _static(density, t):
     return density.at(t) if isinstance(density, TimeVaryingDensity) else density
 
 
-def tracking_lloyd(positions, region, density, iterations, dt, max_step=None):
+def _max_steps(max_step, M):
+    """None (plain Lloyd), a float, or an (M,) array of per-robot steps (inf: unbounded)."""
+    if max_step is None:
+        return None
+    if np.ndim(max_step) == 0:
+        if isinstance(max_step, (int, float, np.integer, np.floating)) and not isinstance(max_step, bool) \
+                and float(max_step) == np.inf:
+            return None
+        return _check_step(max_step, "max_step")
+    d = np.asarray(max_step, dtype=float).reshape(-1)
+    if d.size != M or not np.all(~np.isnan(d) & (d > 0)):
+        raise ValueError(f"max_step must be one positive step per robot (inf: unbounded), got {d}")
+    return d
+
+
+def _rollout(p, region, density, steps, dt, d, t0):
+    """Yield ``(p(l), c(p(l), t0 + l dt), H)`` for l = 0..steps of speed-limited Lloyd."""
+    from .cost import centroids_and_cost
+
+    for k in range(steps + 1):
+        c, h = centroids_and_cost(p, region, _static(density, t0 + k * dt), check=False)
+        yield p, c, h
+        if k == steps:
+            return
+        step = c - p
+        if d is not None:
+            n = np.linalg.norm(step, axis=1)
+            step = step * np.minimum(1.0, d / np.where(n > 0, n, 1.0))[:, None]
+        p = p + step
+
+
+def tracking_lloyd(positions, region, density, iterations, dt, max_step=None, t0=0.0):
     """Lloyd's map on a moving density: ``p(k+1) = p(k) + sat(c(p(k), t_k) - p(k))``.
 
     Single integrators, each moving straight toward its current centroid
-    ``c_i(p(k), t_k)`` (computed with ``Φ(·, t_k)``, ``t_k = k dt``) by at most
+    ``c_i(p(k), t_k)`` (computed with ``Φ(·, t_k)``, ``t_k = t0 + k dt``) by at most
     ``max_step`` per step (``v_max dt`` for a speed limit v_max; None: the
     whole way, plain Lloyd). The speed-limited fleet of
     :func:`mpcc.coverage.speed_limited_map`, applied with the density of each instant.
@@ -290,7 +324,10 @@ def tracking_lloyd(positions, region, density, iterations, dt, max_step=None):
     dt : float
         Seconds per step (> 0).
     max_step : float or (M,) array_like, optional
-        Largest move per step (> 0), one per robot for robots of different speeds.
+        Largest move per step (> 0), one per robot for robots of different
+        speeds; ``inf`` (for all or for one robot) is no limit.
+    t0 : float, optional
+        Time of p(0), seconds (default 0).
 
     Returns
     -------
@@ -299,30 +336,66 @@ def tracking_lloyd(positions, region, density, iterations, dt, max_step=None):
         of p(k) against ``Φ(·, t_k)``.
     """
     from .._validate import check_int as _check_int
-    from .cost import LloydResult, centroids_and_cost
+    from .cost import LloydResult
     from .geometry import check_positions
 
     K = _check_int(iterations, "iterations", 0)
-    dt = _check_step(dt)
-    if max_step is None or np.ndim(max_step) == 0:
-        d = None if max_step is None else _check_step(max_step, "max_step")
-    else:
-        d = np.asarray(max_step, dtype=float).reshape(-1)
-        if d.size != len(np.atleast_2d(positions)) or not np.all(np.isfinite(d) & (d > 0)):
-            raise ValueError(f"max_step must be one positive finite step per robot, got {d}")
+    dt, t0 = _check_step(dt), _check_time(t0)
     p = check_positions(positions, region)
-    path, costs = [p], []
-    for k in range(K + 1):
-        c, h = centroids_and_cost(path[-1], region, _static(density, k * dt), check=False)
+    d = _max_steps(max_step, len(p))
+    path, costs = [], []
+    for q, _, h in _rollout(p, region, density, K, dt, d, t0):
+        path.append(q)
         costs.append(h)
-        if k == K:
-            break
-        step = c - path[-1]
-        if d is not None:
-            n = np.linalg.norm(step, axis=1)
-            step = step * np.minimum(1.0, d / np.where(n > 0, n, 1.0))[:, None]
-        path.append(path[-1] + step)
     return LloydResult(positions=np.array(path), costs=np.array(costs), converged=False, iterations=K)
+
+
+def predicted_centroids(positions, region, density, t, dt, steps, max_step=None):
+    """The centroids a speed-limited Lloyd fleet would chase over the next ``steps`` steps.
+
+    From p(0) = ``positions`` at time ``t`` the fleet is rolled out with
+    :func:`tracking_lloyd` on ``Φ(·, t + l dt)``; row l is the centroid of each
+    robot's cell of the predicted configuration p(l) under ``Φ(·, t + l dt)``, so
+    row 0 is the current centroids and row ``steps`` is the reference of
+    ``simulate_mpcc(..., reference_update="predicted")`` (docs/motion.md, moving
+    densities). For a static density the rows are the centroids of the first
+    ``steps`` (speed-limited) Lloyd iterates.
+
+    Parameters
+    ----------
+    positions : (M, 2) array_like
+        Current positions, in the region.
+    region : ConvexPolygon
+    density : TimeVaryingDensity or static density or None
+    t : float
+        Time of ``positions``, seconds.
+    dt : float
+        Seconds per step (> 0).
+    steps : int
+        L >= 0.
+    max_step : float or (M,) array_like, optional
+        As for :func:`tracking_lloyd` (None or inf: plain Lloyd steps).
+
+    Returns
+    -------
+    (L+1, M, 2) ndarray
+
+    Examples
+    --------
+    >>> import mpcc
+    >>> sq = mpcc.ConvexPolygon.box(0, 0, 1, 1)
+    >>> phi = MovingGaussianMixture(lambda t: [0.4 + 0.1 * t, 0.5], [[0.0025, 0], [0, 0.0025]])
+    >>> predicted_centroids([[0.5, 0.5]], sq, phi, 0.0, 1.0, 2).round(3).tolist()
+    [[[0.4, 0.5]], [[0.5, 0.5]], [[0.6, 0.5]]]
+    """
+    from .._validate import check_int as _check_int
+    from .geometry import check_positions
+
+    L = _check_int(steps, "steps", 0)
+    dt, t = _check_step(dt), _check_time(t)
+    p = check_positions(positions, region)
+    d = _max_steps(max_step, len(p))
+    return np.array([c for _, c, _ in _rollout(p, region, density, L, dt, d, t)])
 
 
 def coverage_cost_over_time(positions, region, density, dt, iterations=None):

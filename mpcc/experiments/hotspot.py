@@ -3,8 +3,9 @@
 The case of notebook 07 (after Eberhard, Köhler, Hüsser, Zeilinger & Carron
 2025): bicycles (7) in the unit square cover a Gaussian hotspot that either
 crosses the square from left to right or circles its centre. The MPCC fleet
-(references following the current centroids, optionally collision-free with a
-safety radius) is compared on the same Φ(·, t) with
+(references predicted along Φ's motion, ``reference_update="predicted"``, or
+following the current centroids; optionally collision-free with a safety
+radius) is compared on the same Φ(·, t) with
 
 * a speed-limited Lloyd fleet: single integrators moving straight toward the
   current centroids by at most ``v_max dt`` per step
@@ -90,7 +91,8 @@ def hotspot_fleet(M=6, seed=0, separation=0.15, nx=4):
 
 
 def compare_hotspot(kind="crossing", M=6, seed=0, iterations=60, safety_radius=0.05, horizon=10,
-                    backend="ipopt", duration=6.0, v_max=1.0, include_gate=False, progress=False):
+                    backend="ipopt", duration=6.0, v_max=1.0, include_gate=False, progress=False,
+                    reference_update="predicted", lookahead=None, mpc_options=None):
     """Run the MPCC fleet with and without the safety radius and the two baselines.
 
     Parameters
@@ -114,6 +116,12 @@ def compare_hotspot(kind="crossing", M=6, seed=0, iterations=60, safety_radius=0
         update (key ``"mpcc_gate"``).
     progress : bool
         Progress bars of the runs.
+    reference_update : {"predicted", "centroids"}
+        The reference rule of the two fleets (see :func:`mpcc.simulate_mpcc`).
+    lookahead : int, optional
+        Steps of the prediction (``"predicted"`` only; default 5).
+    mpc_options : MPCOptions or dict, optional
+        The fleets' MPC options (horizon and backend are set from the arguments).
 
     Returns
     -------
@@ -132,13 +140,15 @@ def compare_hotspot(kind="crossing", M=6, seed=0, iterations=60, safety_radius=0
     model = Bicycle(v_max=v_max)
     x0 = hotspot_fleet(M, seed, separation=max(0.15, 2 * safety_radius + 0.02))
     runs = {}
-    cases = [("mpcc", 0.0, "centroids"), ("mpcc_safe", safety_radius, "centroids")]
+    if reference_update not in ("predicted", "centroids"):
+        raise ValueError(f"reference_update must be 'predicted' or 'centroids', got {reference_update!r}")
+    cases = [("mpcc", 0.0, reference_update), ("mpcc_safe", safety_radius, reference_update)]
     if include_gate:
         cases.append(("mpcc_gate", 0.0, "gate"))
     for name, r, update in cases:
         runs[name] = simulate_mpcc(model, x0, region, density=phi, iterations=iterations, horizon=horizon,
-                                   backend=backend, progress=progress, safety_radius=r,
-                                   reference_update=update)
+                                   backend=backend, progress=progress, safety_radius=r, mpc_options=mpc_options,
+                                   reference_update=update, lookahead=lookahead if update == "predicted" else None)
     dt = model.Ts
     lloyd = tracking_lloyd(x0[:, :2], region, phi, iterations, dt, max_step=v_max * dt)
     static = coverage_cost_over_time(x0[:, :2], region, phi, dt, iterations)

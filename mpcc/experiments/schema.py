@@ -137,8 +137,10 @@ _RUN_OWN = (
         "Seconds per iteration for a moving density (default: the model's sampling time)."),
     Key("gate_tol", "float >= 0", None, "Tolerance of the reference gate (Algorithm 1, line 8)."),
     Key("reference_update", "str", None,
-        "``\"gate\"`` (Algorithm 1; default for a static density) or ``\"centroids\"`` (default "
-        "for a moving one)."),
+        "``\"gate\"`` (Algorithm 1; default for a static density), ``\"centroids\"`` or "
+        "``\"predicted\"`` (default for a moving one: the centroids ``lookahead`` steps ahead)."),
+    Key("lookahead", "int >= 0", None,
+        "Steps of the prediction of ``reference_update = \"predicted\"`` (default 5)."),
     Key("settle_radius", "float >= 0", 0.0,
         "Relaxation of the gate: a robot within this distance of its reference never blocks "
         "an update (0: the paper's gate)."),

@@ -313,7 +313,7 @@ def _check_run(table, run):
     out = {k: _plain(v, f"run.{k}", run) for k, v in table.items()}
     out["iterations"] = _count(table.get("iterations", spec.key("iterations").default), spec,
                                "iterations", run, minimum=0)
-    for key, minimum in (("horizon", 1), ("max_cell_rows", 1), ("max_solver_iterations", 1)):
+    for key, minimum in (("horizon", 1), ("max_cell_rows", 1), ("max_solver_iterations", 1), ("lookahead", 0)):
         if out.get(key) is not None:
             out[key] = _count(out[key], spec, key, run, minimum=minimum)
     if out.get("backend") is not None:
@@ -329,8 +329,8 @@ def _check_run(table, run):
         if out.get(key) is not None:
             out[key] = _number(out[key], f"run.{key}", run, minimum=0, strict=True)
     if out.get("reference_update") is not None and \
-            out["reference_update"] not in ("gate", "centroids"):
-        raise SpecError(f"{_where('run.reference_update', run)}: must be 'gate' or 'centroids', "
+            out["reference_update"] not in ("gate", "centroids", "predicted"):
+        raise SpecError(f"{_where('run.reference_update', run)}: must be 'gate', 'centroids' or 'predicted', "
                         f"got {out['reference_update']!r}")
     if out.get("execution") is not None:
         _execution(out["execution"], run)

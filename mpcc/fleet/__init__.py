@@ -8,6 +8,7 @@
   (:class:`WorkerPool`);
 - :mod:`.safety`: buffered cells and safe fallbacks (``safety_radius``);
 - :mod:`.simulate`: :func:`simulate_mpcc`, the orchestrator;
+- :mod:`.prediction`: the reference rule ``"predicted"`` for a moving density;
 - :mod:`.learning`: :class:`ActiveLearning`, coverage of a density learned while covering;
 - :mod:`.recorder`: the arrays of a run while it runs;
 - :mod:`.result`: :class:`FleetResult`;

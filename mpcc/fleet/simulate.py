@@ -167,7 +167,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
                   record_predictions=True, optimal_cost=None, execution=None, parallel=None, workers=None,
                   time_limit=None, progress=True, checkpoint=None, checkpoint_every=10, seed=None,
                   controller_factory=None, safety_radius=0.0, dt=None, reference_update=None,
-                  max_cell_rows=None, tol=None, settle_radius=0.0, learning=None, **options):
+                  max_cell_rows=None, tol=None, settle_radius=0.0, learning=None, lookahead=None, **options):
     """Run Algorithm 1 (model predictive coverage control) for a fleet.
 
     Parameters
@@ -262,16 +262,25 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         Seconds per iteration for a time-varying density.  Default: the models'
         sampling time (``model.dt``, else ``model.Ts``); required for a
         TimeVaryingDensity when the models have none.  Unused for a static Φ.
-    reference_update : {"gate", "centroids"} or callable, optional
+    reference_update : {"gate", "centroids", "predicted"} or callable, optional
         ``"gate"``: lines 8-10 of Algorithm 1 (the default for a static Φ).
         ``"centroids"``: the references move to the current centroids
-        ``c_i(p(k), t_k)`` at every iterate (the default for a TimeVaryingDensity:
-        with a moving Φ the gate closes once the robots park on stale
-        references).  Neither gives a guarantee on H for a moving Φ
-        (Proposition 1 is for a fixed Φ); the constraints and the separation do
-        not depend on the references.  A callable ``f(k, t_k, positions,
-        centroids)`` returning (M, 2) references sets them at every iterate (a
-        planned schedule, e.g. :meth:`mpcc.PeriodicPlan.references`).
+        ``c_i(p(k), t_k)`` at every iterate.  ``"predicted"`` (the default for a
+        TimeVaryingDensity): at every iterate the references are the centroids the
+        fleet will chase ``lookahead`` steps ahead, ``c_i(p(L), t_k + L dt)`` with
+        p(L) the fleet rolled out from p(k) by speed-limited Lloyd on
+        ``Φ(·, t_k + l dt)`` at each robot's top speed
+        (:class:`mpcc.fleet.prediction.PredictedReferences`); it makes up for the
+        MPC's lag behind a moving Φ (docs/motion.md, moving densities).  With a
+        moving Φ the gate closes once the robots park on stale references.  Only
+        the gate on a static Φ has Proposition 1's guarantee on H; the constraints
+        and the separation do not depend on the references.  A callable ``f(k,
+        t_k, positions, centroids)`` returning (M, 2) references sets them at
+        every iterate (a planned schedule, e.g. :meth:`mpcc.PeriodicPlan.references`).
+    lookahead : int, optional
+        Steps L >= 0 of the prediction of ``reference_update="predicted"``
+        (default :data:`mpcc.fleet.prediction.PREDICTION_STEPS`, 5); 0 is
+        ``"centroids"``.  Only with that rule (else ValueError).
     max_cell_rows : int, optional
         Half-planes per buffered cell the MPC is built for (default
         min(M - 1, 10)); a robot whose cell needs more holds (recorded).
@@ -328,7 +337,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     run = _run_options(setup, density, tol=tol, settle_radius=settle_radius, safety_radius=safety_radius,
                        max_cell_rows=max_cell_rows, dt=dt, reference_update=reference_update,
                        execution=execution, controller_factory=controller_factory,
-                       checkpoint_every=checkpoint_every, callback=callback)
+                       checkpoint_every=checkpoint_every, callback=callback, lookahead=lookahead)
     record_predictions = bool(record_predictions)
     md = _metadata(setup, run, density, seed, optimal_cost)
     if learner is not None:
@@ -338,7 +347,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     rec = Recorder(K, setup.robot_models, setup.options[0].horizon, record_predictions, setup.region, md)
     agents = _agents(setup, run, controller_factory)
     coverage = _coverage(setup, density, run) if learner is None else learner.coverage
-    refs = _References(run.reference_update, run.settle, setup.gate_tol, run.dt, learner)
+    refs = _References(run.reference_update, run.settle, setup.gate_tol, run.dt, learner,
+                       predictor=_predictor(setup, density, run))
     start = _begin(rec, agents, setup, checkpoint, coverage, refs)
     fleet = _fleet(agents, setup, run, start, controller_factory)
 
@@ -410,6 +420,7 @@ class _RunOptions:
     dt: float
     reference_update: object
     moving: bool
+    lookahead: object
     n_workers: int
     mode: str
     session: object
@@ -455,7 +466,7 @@ def _execution(execution, parallel, workers, time_limit):
 
 
 def _run_options(setup, density, *, tol, settle_radius, safety_radius, max_cell_rows, dt, reference_update,
-                 execution, controller_factory, checkpoint_every, callback):
+                 execution, controller_factory, checkpoint_every, callback, lookahead=None):
     """Validate the loop's options against the set-up; see :func:`simulate_mpcc`."""
     checkpoint_every = check_int(checkpoint_every, "checkpoint_every", 1)
     if callback is not None and not callable(callback):
@@ -463,12 +474,20 @@ def _run_options(setup, density, *, tol, settle_radius, safety_radius, max_cell_
     M = len(setup.x0)
     safety_radius, cell_rows = _safety_options(safety_radius, max_cell_rows, setup)
     dt, reference_update = _time_options(density, setup.models, dt, reference_update)
+    if lookahead is not None and reference_update != "predicted":
+        raise ValueError(f"lookahead is the prediction of reference_update='predicted'; the rule here is "
+                         f"{reference_update if isinstance(reference_update, str) else 'a callable'!r}")
+    if reference_update == "predicted":
+        from .prediction import PREDICTION_STEPS
+
+        lookahead = PREDICTION_STEPS if lookahead is None else check_int(lookahead, "lookahead", 0)
     mode, count, time_limit = execution.resolve(M, controller_factory, setup.iterations)
     n_workers = count if mode == "processes" else None
     return _RunOptions(
         stop_tol=None if tol is None else check_tol(tol, "tol"),
         settle=check_tol(settle_radius, "settle_radius"), safety_radius=safety_radius, cell_rows=cell_rows,
-        dt=dt, reference_update=reference_update, moving=_is_time_varying(density), n_workers=n_workers,
+        dt=dt, reference_update=reference_update, moving=_is_time_varying(density), lookahead=lookahead,
+        n_workers=n_workers,
         mode=mode, time_limit=time_limit, session=execution if hasattr(execution, "pool") else None,
         groups=[g.tolist() for g in np.array_split(np.arange(M), count if mode == "threads" else 1)],
         checkpoint_every=checkpoint_every)
@@ -489,6 +508,7 @@ def _metadata(setup, run, density, seed, optimal_cost):
         "safety_radius": run.safety_radius,
         "dt": run.dt,
         "reference_update": update if isinstance(update, str) else repr(update),
+        "lookahead": run.lookahead,
         "gate_tol": setup.gate_tol,
         "settle_radius": run.settle,
         "tol": run.stop_tol,
@@ -529,16 +549,20 @@ class _References:
 
     ``"gate"``: the paper's gate (a robot within ``settle`` of its reference never
     blocks an update, the documented relaxation); ``"centroids"``: the references
-    follow the centroids at every iterate; a callable: a planned schedule.
+    follow the centroids at every iterate; ``"predicted"``: the references follow
+    ``predictor(k, p)`` at every iterate; a callable: a planned schedule.
     """
 
-    def __init__(self, rule, settle, gate_tol, dt, learner=None):
+    def __init__(self, rule, settle, gate_tol, dt, learner=None, predictor=None):
         self.rule, self.settle, self.gate_tol, self.dt = rule, settle, gate_tol, dt
         self.learner = learner   # a LearningRun: its targets replace the centroids, its freeze brings the gate
+        self.predictor = predictor
 
     def initial(self, p0, c0):
         """(r, e) of line 1."""
         r = _scheduled(self.rule, 0, self.dt, p0, c0) if callable(self.rule) else c0
+        if self.predictor is not None:
+            r = self.predictor(0, p0)
         if self.learner is not None:
             r = self.learner.targets(0, p0, c0)
         return r, np.linalg.norm(p0 - r, axis=1)
@@ -547,6 +571,9 @@ class _References:
         """(updated, r, e) after iteration k."""
         if callable(self.rule):                                  # a planned schedule
             r = _scheduled(self.rule, k + 1, self.dt, p, c)
+            return True, r, np.linalg.norm(p - r, axis=1)
+        if self.predictor is not None:                           # "predicted"
+            r = self.predictor(k + 1, p)
             return True, r, np.linalg.norm(p - r, axis=1)
         dist = np.linalg.norm(p - r, axis=1)
         if self.settle > 0:  # the documented relaxation: a settled robot never blocks
@@ -557,6 +584,15 @@ class _References:
             r = c.copy() if self.learner is None else self.learner.targets(k + 1, p, c)
             e = np.linalg.norm(p - r, axis=1)
         return updated, r, e
+
+
+def _predictor(setup, density, run):
+    """The rule ``"predicted"``'s :class:`.prediction.PredictedReferences`, or None."""
+    if run.reference_update != "predicted":
+        return None
+    from .prediction import PredictedReferences
+
+    return PredictedReferences(setup.region, density, run.dt, setup.models, run.lookahead)
 
 
 def _learner(learning, setup, density, reference_update, checkpoint):
@@ -647,13 +683,15 @@ def _time_options(density, models, dt, update):
     from ..coverage.time_varying import TimeVaryingDensity
 
     moving = isinstance(density, TimeVaryingDensity)
-    update = ("centroids" if moving else "gate") if update is None else update
-    if not callable(update) and update not in ("gate", "centroids"):
-        raise ValueError(f"reference_update must be 'gate', 'centroids' or a callable, got {update!r}")
+    update = ("predicted" if moving else "gate") if update is None else update
+    if not callable(update) and update not in ("gate", "centroids", "predicted"):
+        raise ValueError(f"reference_update must be 'gate', 'centroids', 'predicted' or a callable, got {update!r}")
+    timed = moving or update == "predicted"
     if dt is None:
         steps = {getattr(m, "dt", None) or getattr(m, "Ts", None) for m in models}
-        if moving and (None in steps or len(steps) != 1):
-            raise ValueError("a TimeVaryingDensity needs dt (seconds per iteration): the models have "
+        if timed and (None in steps or len(steps) != 1):
+            raise ValueError(("a TimeVaryingDensity" if moving else "reference_update='predicted'")
+                             + " needs dt (seconds per iteration): the models have "
                              + ("no sampling time" if None in steps else
                                 f"different sampling times {sorted(steps)}"))
         dt = steps.pop() if len(steps) == 1 else None
@@ -663,7 +701,7 @@ def _time_options(density, models, dt, update):
         dt = float(dt)
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be positive and finite, got {dt!r}")
-    return (dt if moving or callable(update) else None), update
+    return (dt if timed or callable(update) else None), update
 
 
 def _scheduled(update, k, dt, p, c):
