@@ -7,6 +7,7 @@ from mpcc import Bicycle, ConvexPolygon, DragDoubleIntegrator, Unicycle
 from mpcc.coverage.time_varying import tracking_lloyd
 from mpcc.coverage.cost import centroids_and_cost
 from mpcc.fleet.motion import (
+    direction_reversals,
     input_variation,
     iterations_to_within,
     motion_limits,
@@ -46,10 +47,11 @@ def test_iterations_to_within():
 
 
 def test_motion_limits_of_the_shipped_models():
-    assert motion_limits(Bicycle(v_max=0.7)) == {"input_bound": 0.7, "max_speed": 0.7, "dt": 0.1}
-    assert motion_limits(Unicycle(Ts=0.2, v_max=2.0)) == {"input_bound": 2.0, "max_speed": 2.0, "dt": 0.2}
+    assert motion_limits(Bicycle(v_max=0.7)) == {"input_bound": 0.7, "max_speed": 0.7, "dt": 0.1, "speed_input": 0}
+    assert motion_limits(Unicycle(Ts=0.2, v_max=2.0)) == {"input_bound": 2.0, "max_speed": 2.0, "dt": 0.2,
+                                                          "speed_input": 0}
     lim = motion_limits(DragDoubleIntegrator(v_max=0.5, a_max=3.0))
-    assert lim == {"input_bound": 3.0, "max_speed": 0.5, "dt": 0.1}
+    assert lim == {"input_bound": 3.0, "max_speed": 0.5, "dt": 0.1, "speed_input": None}
 
 
 def test_tracking_lloyd_steps_by_at_most_max_step_toward_the_centroid():
@@ -83,3 +85,41 @@ def test_tracking_lloyd_per_robot_steps_and_validation():
     np.testing.assert_allclose(steps.max(axis=0), [0.01, 0.05], rtol=1e-12)
     with pytest.raises(ValueError, match="max_step"):
         tracking_lloyd([[0.1, 0.1]], SQUARE, None, 3, 0.1, max_step=[-1.0])
+
+
+def test_direction_reversals_count_turn_backs_of_the_path():
+    # steps (1,0), (1,0), (-0.5,0.1), (0,0.005) ignored, (1,-0.105): two turn-backs
+    p = [[0, 0], [1, 0], [2, 0], [1.5, 0.1], [1.5, 0.105], [2.5, 0]]
+    assert direction_reversals(p, max_step=1.0) == 2
+    # a right-angle turn is not a reversal; a circle traversed at constant speed has none
+    assert direction_reversals([[0, 0], [1, 0], [1, 1], [0, 1]], max_step=1.0) == 2 - 2
+    t = np.linspace(0, 2 * np.pi, 50)
+    assert direction_reversals(np.c_[np.cos(t), np.sin(t)], max_step=0.2) == 0
+    # back and forth along a line: every step but the first
+    assert direction_reversals([[0, 0], [1, 0], [0, 0], [1, 0], [0, 0]], max_step=1.0) == 3
+    with pytest.raises(ValueError, match="max_step"):
+        direction_reversals(p, max_step=0.0)
+
+
+def test_reversals_of_a_model_without_speed_input_are_counted_on_its_path():
+    import dataclasses
+
+    from lloyd_fleet import lloyd_fleet_result
+    from mpcc.fleet.motion import motion_summary
+
+    model = DragDoubleIntegrator()
+    assert motion_limits(model)["speed_input"] is None
+    assert motion_limits(Bicycle())["speed_input"] == 0
+    # one robot shuttling along x; its acceleration input changes sign at every step,
+    # its direction of travel turns back every second step
+    K = 8
+    xs = 0.3 + 0.05 * np.array([0, 1, 2, 1, 0, 1, 2, 1, 0])
+    pos = np.c_[xs, np.full(K + 1, 0.5)][:, None, :]
+    u = np.zeros((K, 1, 2))
+    u[:, 0, 0] = [1, -1, -1, 1, 1, -1, -1, 1]
+    res = dataclasses.replace(lloyd_fleet_result(M=1, K=K), positions=pos, inputs=u,
+                              metadata={"dt": 0.1, "motion_limits": [motion_limits(model)]})
+    assert motion_summary(res)["robots"][0]["reversals"] == 3
+    # a bicycle's record counts the sign changes of its speed input instead
+    bike = dataclasses.replace(res, metadata={"dt": 0.1, "motion_limits": [motion_limits(Bicycle())]})
+    assert motion_summary(bike)["robots"][0]["reversals"] == 4

@@ -3,8 +3,12 @@
 The metrics of :meth:`mpcc.FleetResult.motion_summary` (issue 19), each a small
 function of plain arrays so that it can be tested against hand-computed values:
 
-- :func:`reversals`: sign changes of the first input (the speed of a wheeled
-  model) among the steps where it exceeds a fraction of its bound;
+- :func:`reversals`: sign changes of a wheeled model's speed input
+  (``model.speed_input``) among the steps where it exceeds a fraction of its bound;
+- :func:`direction_reversals`: for a model without a speed input (a double
+  integrator, a user model driven by accelerations), the steps where the direction
+  of travel turns back (consecutive displacements with a negative inner product),
+  among the steps longer than a fraction of the top step;
 - :func:`path_length` and :func:`input_variation` (total variation);
 - :func:`iterations_to_within`: the first iterate from which a cost stays within
   a relative band of its final value;
@@ -22,7 +26,7 @@ import numpy as np
 
 from ..control.models import input_bounds
 
-__all__ = ["REVERSAL_FRACTION", "input_variation", "iterations_to_within", "motion_limits",
+__all__ = ["REVERSAL_FRACTION", "direction_reversals", "input_variation", "iterations_to_within", "motion_limits",
            "motion_summary", "path_length", "reversals"]
 
 REVERSAL_FRACTION = 0.1
@@ -65,6 +69,41 @@ def reversals(u, bound, fraction=REVERSAL_FRACTION):
         raise ValueError(f"bound must be positive and finite, got {bound!r}")
     s = np.sign(u[np.abs(u) > fraction * bound])
     return int(np.count_nonzero(s[1:] != s[:-1]))
+
+
+def direction_reversals(positions, max_step, fraction=REVERSAL_FRACTION):
+    """Turn-backs of the direction of travel among the steps longer than ``fraction * max_step``.
+
+    A turn-back is a pair of consecutive counted displacements ``d_j, d_{j+1}`` with
+    ``d_j . d_{j+1} < 0`` (the robot now moves against where it moved before).  For a
+    wheeled robot whose heading changes little per step this counts the same events
+    as :func:`reversals` of its speed; it is the measure for models without a speed input.
+
+    Parameters
+    ----------
+    positions : (K+1, 2) array_like
+        One robot's positions over the run.
+    max_step : float
+        Its longest possible step (top speed times the sampling time; > 0).
+    fraction : float
+        Share of ``max_step`` below which a step is ignored (standing still, creeping).
+
+    Returns
+    -------
+    int
+
+    Examples
+    --------
+    >>> direction_reversals([[0, 0], [1, 0], [2, 0], [1.5, 0.1], [1.5, 0.105], [2.5, 0]], max_step=1.0)
+    2
+    """
+    p = _array(positions, "positions", 2)
+    max_step = float(max_step)
+    if not (np.isfinite(max_step) and max_step > 0):
+        raise ValueError(f"max_step must be positive and finite, got {max_step!r}")
+    d = np.diff(p, axis=0)
+    d = d[np.linalg.norm(d, axis=1) > fraction * max_step]
+    return int(np.count_nonzero(np.einsum("ij,ij->i", d[1:], d[:-1]) < 0))
 
 
 def path_length(positions):
@@ -147,7 +186,9 @@ def motion_limits(model):
         ``input_bound``: the bound of the first input (its box; None when it has none);
         ``max_speed``: the robot's top speed, ``model.limits()["speed"]`` where the model
         has it, else its ``v_max`` attribute, else None (a user model: the fastest speed
-        it drove is used); ``dt``: its sampling time (``model.dt``, or None).
+        it drove is used); ``dt``: its sampling time (``model.dt``, or None);
+        ``speed_input``: ``model.speed_input`` (the index of the forward-speed input, or
+        None: reversals are then counted on the path, :func:`direction_reversals`).
     """
     speed = None
     limits = getattr(model, "limits", None)
@@ -156,29 +197,42 @@ def motion_limits(model):
     if speed is None:
         speed = getattr(model, "v_max", None)
     dt = getattr(model, "dt", None) or getattr(model, "Ts", None)
-    bound = float(input_bounds(model)[0])
+    j = getattr(model, "speed_input", None)
+    bound = float(input_bounds(model)[0 if j is None else int(j)])
     return {"input_bound": bound if np.isfinite(bound) else None, "max_speed": None if speed is None else float(speed),
-            "dt": None if dt is None else float(dt)}
+            "dt": None if dt is None else float(dt), "speed_input": None if j is None else int(j)}
 
 
 def _robot_limits(result):
-    """Per robot (input_bound, max_step) from the metadata, else from the run itself."""
+    """Per robot (speed_input, input_bound, max_step) from the metadata, else from the run.
+
+    A result saved before ``speed_input`` was recorded counts on its first input, as then.
+    """
     md = result.metadata or {}
     stored = md.get("motion_limits") or [None] * result.n_robots
     steps = np.linalg.norm(np.diff(result.positions, axis=0), axis=2)      # (K, M)
     out = []
     for i in range(result.n_robots):
         lim = stored[i] or {}
+        j = lim.get("speed_input", 0)
         bound = lim.get("input_bound")
-        if bound is None or not np.isfinite(bound):
-            bound = float(np.max(np.abs(result.inputs[:, i, 0]), initial=0.0)) or 1.0
+        if j is not None and (bound is None or not np.isfinite(bound)):
+            bound = float(np.max(np.abs(result.inputs[:, i, int(j)]), initial=0.0)) or 1.0
         speed, dt = lim.get("max_speed"), lim.get("dt")
         if speed is not None and dt is not None:
             max_step = float(speed) * float(dt)
         else:   # a user model without a known top speed: the fastest step it took
             max_step = float(np.max(steps[:, i], initial=0.0))
-        out.append((float(bound), max_step))
+        out.append((j, None if bound is None else float(bound), max_step))
     return out
+
+
+def _reversals(result, i, limits):
+    """Reversals of robot ``i``: of its speed input, else of its direction of travel."""
+    j, bound, max_step = limits
+    if j is not None:
+        return reversals(result.inputs[:, i, int(j)], bound)
+    return direction_reversals(result.positions[:, i], max_step) if max_step > 0 else 0
 
 
 def motion_summary(result, density=None):
@@ -200,7 +254,7 @@ def motion_summary(result, density=None):
     region = result.region_polygon()
     K, M = result.iterations, result.n_robots
     limits = _robot_limits(result)
-    max_step = np.array([s for _, s in limits])
+    max_step = np.array([s for _, _, s in limits])
     dt = (result.metadata or {}).get("dt")
     moving = hasattr(density, "at") and callable(density.at)
     final_density = density.at(K * dt) if moving else density
@@ -212,7 +266,7 @@ def motion_summary(result, density=None):
         own = path_length(result.positions[:, i])
         ref = None if base is None else path_length(base.positions[:, i])
         robots.append({
-            "reversals": reversals(result.inputs[:, i, 0], limits[i][0]) if K else 0,
+            "reversals": _reversals(result, i, limits[i]) if K else 0,
             "path_length": own,
             "path_ratio": (own / ref) if ref else None,
             "input_variation": input_variation(result.inputs[:, i]) if K else 0.0,

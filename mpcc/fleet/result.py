@@ -292,9 +292,10 @@ class FleetResult:
         Returns
         -------
         dict
-            ``robots``: a list of M dicts with ``reversals`` (sign changes of the first
-            input among the steps where ``|u_0|`` exceeds 10 % of its bound; the speed of a
-            wheeled model), ``path_length``, ``path_ratio`` (over the baseline's path of the
+            ``robots``: a list of M dicts with ``reversals`` (sign changes of a wheeled
+            model's speed input among the steps where it exceeds 10 % of its bound; for a
+            model without a speed input, turn-backs of its direction of travel among the
+            steps longer than 10 % of its top step), ``path_length``, ``path_ratio`` (over the baseline's path of the
             same robot) and ``input_variation`` (``sum_k |u(k+1) - u(k)|_1``); fleet:
             ``max_reversals``, ``max_path_ratio``, ``max_distance_to_centroid`` (final
             iterate), ``cost_ratio_to_fixed_point`` (final H over H of the Lloyd fixed point
