@@ -227,18 +227,32 @@ class _Problem:
     rate_weight: object = None
     steady_weight: object = None
     forward_weight: float = 0.0
+    path_weight: float = 0.0
+    path_epsilon: float = 1e-3
     rated: np.ndarray = None
 
 
 def _stage_cost(pb, k, xk, uk, vk, wk, xb, ub, w_prev):
-    """Stage k < N of (5) plus the motion terms: rate, steady-state continuity (k = 0), reverse driving."""
+    """Stage k < N of (5) plus the motion terms: rate, steady-state continuity (k = 0), reverse, path."""
     dx, du = xk - xb, uk - ub
     cost = ca.bilin(ca.DM(pb.Q), dx, dx) + ca.bilin(ca.DM(pb.R), du, du) + _rate_cost(pb, uk, vk)
     if k == 0 and pb.steady_weight is not None:
         cost += ca.bilin(ca.DM(pb.steady_weight), wk - w_prev, wk - w_prev)
     if pb.forward_weight:
         cost += pb.forward_weight * ca.fmin(uk[0], 0) ** 2
+    if pb.path_weight:
+        cost += pb.path_weight * _step_length(pb, xk, uk)
     return cost
+
+
+def _step_length(pb, xk, uk):
+    """``sqrt(|C (f(x, u) - x)|^2 + eps^2) - eps``: the smoothed length of the step from stage k.
+
+    Written with the dynamics, so that it depends on stage k's variables only (fatrop's
+    stage structure); zero at rest, so zero at every steady state.
+    """
+    dp = ca.mtimes(ca.DM(pb.model.C), pb.model.function(xk, uk) - xk)
+    return ca.sqrt(ca.sumsqr(dp) + pb.path_epsilon ** 2) - pb.path_epsilon
 
 
 def _steady_rows(pb, wk, iw, xb, ub):
@@ -321,13 +335,15 @@ def motion_weights(options, model):
     options : MPCOptions
         Its ``input_rate_weight`` ((nu, nu), (nu,), a scalar times the input weight R, or
         None: 10 R on ``model.speed_input``), ``steady_state_weight`` (a scalar on the free
-        steady-state variables s, or (nw, nw)/(nw,) on all of w) and ``forward_weight``.
+        steady-state variables s, or (nw, nw)/(nw,) on all of w), ``forward_weight`` and
+        ``path_weight`` (None: ``target_weight / 20``).
     model : Model
 
     Returns
     -------
     dict
-        (nu, nu) and (nw, nw) ndarrays, or None where the term is off (weight 0).
+        (nu, nu) and (nw, nw) ndarrays, or None where the term is off (weight 0); the
+        forward and path weights as floats.
     """
     nu = model.nu
     nw = (model.n_pos + model.n_steady) if model.steady_function is not None else model.nx + nu
@@ -344,7 +360,10 @@ def motion_weights(options, model):
         free[:] = 1.0
         free[np.flatnonzero(np.abs(np.asarray(model.C)).sum(axis=0))] = 0.0
     steady = _square(options.steady_state_weight, nw, "steady_state_weight", scale=np.diag(free))
-    return {"rate_weight": rate, "steady_weight": steady, "forward_weight": float(options.forward_weight)}
+    path = options.path_weight
+    path = float(options.target_weight) / 20.0 if path is None else float(path)
+    return {"rate_weight": rate, "steady_weight": steady, "forward_weight": float(options.forward_weight),
+            "path_weight": path}
 
 
 def _square(value, n, name, scale):
@@ -365,7 +384,7 @@ def _square(value, n, name, scale):
 
 def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
                     ingredients=None, norm_epsilon=1e-5, margin=1e-7, cell_rows=0,
-                    rate_weight=None, steady_weight=None, forward_weight=0.0):
+                    rate_weight=None, steady_weight=None, forward_weight=0.0, path_weight=0.0):
     """Transcribe problem (4)-(5) for ``model``; see the module docstring.
 
     Every constraint is imposed with a back-off ``margin``: interior-point solvers
@@ -379,7 +398,9 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     stage carries a state ``v_l = u_{l-1}`` (``v_0 = u_prev``) and the cost
     ``sum_{l=0}^{N} |u_l - v_l|_Rd^2`` with ``u_N = u_bar`` (stage-wise, so fatrop's
     structure detection still applies); ``steady_weight`` ((nw, nw) or None) adds
-    ``|w - w_prev|_S^2``; ``forward_weight`` adds ``w_f min(u_l[0], 0)^2`` per stage.
+    ``|w - w_prev|_S^2``; ``forward_weight`` adds ``w_f min(u_l[0], 0)^2`` per stage;
+    ``path_weight`` adds ``w_p (sqrt(|C (x_{l+1} - x_l)|^2 + eps^2) - eps)`` per stage (the
+    distance driven, smoothed with ``eps = norm_epsilon``; written with the dynamics).
 
     ``cell_rows > 0`` adds a position cell ``{q : A q <= b}`` with ``cell_rows``
     rows as *parameters* (unused rows padded as ``0 q <= 1``), imposed as general
@@ -398,7 +419,8 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     cell_b = ca.SX.sym("cell_b", cell_rows) if cell_rows else None
     tight_x, tight_u, P, alpha = _terminal_tightening(model, terminal, ingredients)
     pb = _Problem(model, B, terminal, model.b_x - margin, model.b_u - margin, tight_x, tight_u, P, alpha,
-                  cell_A, cell_b, margin, ss_res, wsym, Q, R, rate_weight, steady_weight, forward_weight)
+                  cell_A, cell_b, margin, ss_res, wsym, Q, R, rate_weight, steady_weight, forward_weight,
+                  float(path_weight), float(norm_epsilon))
     xs, ws, us, idx_x, idx_w, idx_u, idx_v, g_stage = [], [], [], [], [], [], [], []
     cost = 0
     # Row order is what fatrop's automatic structure detection (CasADi's

@@ -58,7 +58,7 @@ class MPCOptions:
     >>> MPCOptions().replace(horizion=5)
     Traceback (most recent call last):
     ...
-    TypeError: unknown MPC option 'horizion' (did you mean 'horizon'?); accepted: backend, forward_weight, horizon, ingredients, input_rate_weight, jit, max_solver_iterations, norm_epsilon, Q, R, solver_options, steady_state_weight, target_cost, target_weight, terminal
+    TypeError: unknown MPC option 'horizion' (did you mean 'horizon'?); accepted: backend, forward_weight, horizon, ingredients, input_rate_weight, jit, max_solver_iterations, norm_epsilon, path_weight, Q, R, solver_options, steady_state_weight, target_cost, target_weight, terminal
     """
 
     horizon: int = 20
@@ -117,6 +117,14 @@ class MPCOptions:
     """Weight w_f >= 0 of the reverse-driving cost ``w_f min(u_l[0], 0)^2`` at every stage l:
     for wheeled models, whose first input is the speed, it makes driving backwards dearer
     than forwards.  0 switches it off (leave it 0 for models whose first input is not a speed)."""
+    path_weight: object = 0.0
+    """Weight w_p >= 0 of the path cost ``w_p sum_l (sqrt(|p_{l+1} - p_l|^2 + eps^2) - eps)``:
+    the distance the plan drives (p = C x; eps = ``norm_epsilon``), for every model.  Zero
+    at rest, hence at every steady state, so the tracking argument of problem (4) is
+    unchanged; it removes the slow back-and-forth around the reference, whose quadratic
+    costs are tiny, and leaves the robot where the target cost puts it (for the norm target
+    cost, linear in distance as well, keep ``w_p`` well below ``target_weight``).  None:
+    ``target_weight / 20``; 0 (default) switches it off."""
     max_solver_iterations: int = None
     """Iteration cap of every solver call (None: 300); small values inject faults."""
     solver_options: dict = None
@@ -129,7 +137,7 @@ class MPCOptions:
     runs (measurements: ``docs/backend_notes.md``).  ``True`` without a C compiler raises
     ``ValueError`` when the controller is built."""
 
-    VEHICLE_MOTION = {"input_rate_weight": None, "steady_state_weight": 0.1}
+    VEHICLE_MOTION = {"input_rate_weight": None, "steady_state_weight": 0.1, "path_weight": None}
     """The motion terms that make wheeled robots drive without back-and-forth (issue 19,
     docs/motion.md): ``MPCOptions(**MPCOptions.VEHICLE_MOTION)`` or
     ``options.replace(**MPCOptions.VEHICLE_MOTION)``.  Not the default: with them the rti
@@ -144,6 +152,8 @@ class MPCOptions:
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
         check_real(self.forward_weight, "forward_weight", minimum=0.0)
+        if self.path_weight is not None:
+            check_real(self.path_weight, "path_weight", minimum=0.0)
         for name in ("input_rate_weight", "steady_state_weight"):
             if getattr(self, name) is None:
                 continue
