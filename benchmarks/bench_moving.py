@@ -7,7 +7,8 @@ The hotspot case of ``bench_motion.py`` (6 bicycles, a hotspot crossing the unit
   ``"centroids"``) at horizons 10 and 20;
 * ``--part windows``: the time-averaged H over speed-limited Lloyd's in windows of the run
   (where the excess comes from), and the mean distance of the robots to their current centroids
-  over iterations 20-60 (the lag), for "centroids" and "predicted";
+  over iterations 20-60 (the lag), for the gate, "centroids" and "predicted", with and without
+  the motion terms;
 * ``--part cases``: other seeds of the start, the circling hotspot, both rules.
 
 ``python benchmarks/bench_moving.py --part lookahead|windows|cases`` prints one JSON line per run.
@@ -27,6 +28,8 @@ from mpcc.coverage import tracking_lloyd
 from mpcc.experiments.hotspot import hotspot_density, hotspot_fleet
 
 SQUARE = mpcc.ConvexPolygon.box(0, 0, 1, 1)
+OFF = {name: 0.0 for name in mpcc.MPCOptions.VEHICLE_MOTION}
+"""Every motion term of ``VEHICLE_MOTION`` off (the paper's problem)."""
 WINDOWS = ((0, 5), (5, 10), (10, 20), (20, 40), (40, 61))
 
 
@@ -68,9 +71,8 @@ def main():
         runs = [dict(lookahead=L, horizon=10) for L in (0, 2, 3, 4, 5, 6, 8, 10)]
         runs += [dict(lookahead=L, horizon=20) for L in (0, 5, 10)]
     elif args.part == "windows":
-        runs = [dict(rule="centroids"), dict(rule="predicted"),
-                dict(rule="centroids", options={"input_rate_weight": 0.0, "steady_state_weight": 0.0}),
-                dict(rule="predicted", options={"input_rate_weight": 0.0, "steady_state_weight": 0.0})]
+        runs = [dict(rule=rule, options=options) for options in ({}, OFF)
+                for rule in ("gate", "centroids", "predicted")]
     else:
         runs = [dict(rule=rule, kind=kind, seed=seed) for kind, seed in (("crossing", 1), ("crossing", 2),
                                                                          ("circling", 0))
