@@ -11,7 +11,8 @@ The hotspot case of ``bench_motion.py`` (6 bicycles, a hotspot crossing the unit
   the motion terms;
 * ``--part cases``: other seeds of the start, the circling hotspot, both rules.
 
-``python benchmarks/bench_moving.py --part lookahead|windows|cases`` prints one JSON line per run.
+``python benchmarks/bench_moving.py --part lookahead|windows|cases`` prints one JSON line per run;
+``run(quick)`` is what ``python -m mpcc bench`` calls.
 """
 
 from __future__ import annotations
@@ -63,21 +64,46 @@ def measure(rule="predicted", lookahead=None, horizon=10, kind="crossing", seed=
             "failures": int((~res.success).sum()), "wall_s": round(wall, 2)}
 
 
+def runs(part):
+    """The keyword sets of :func:`measure` of one ``--part``.
+
+    Parameters
+    ----------
+    part : {"lookahead", "windows", "cases"}
+
+    Returns
+    -------
+    list of dict
+    """
+    if part == "lookahead":
+        return ([dict(lookahead=L, horizon=10) for L in (0, 2, 3, 4, 5, 6, 8, 10)]
+                + [dict(lookahead=L, horizon=20) for L in (0, 5, 10)])
+    if part == "windows":
+        return [dict(rule=rule, options=options) for options in ({}, OFF)
+                for rule in ("gate", "centroids", "predicted")]
+    return [dict(rule=rule, kind=kind, seed=seed) for kind, seed in (("crossing", 1), ("crossing", 2), ("circling", 0))
+            for rule in ("centroids", "predicted")]
+
+
+def run(quick=False):
+    """What ``python -m mpcc bench`` calls: the windows part (quick: the two rules with the motion terms).
+
+    The issue's moving targets are reported by ``bench_motion.py`` (its hotspot case).
+
+    Returns
+    -------
+    dict
+        ``runs``: one dict per run (see :func:`measure`).
+    """
+    kws = [dict(rule=rule) for rule in ("centroids", "predicted")] if quick else runs("windows")
+    return {"runs": [measure(**kw) for kw in kws]}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--part", default="windows", choices=("lookahead", "windows", "cases"))
     args = ap.parse_args()
-    if args.part == "lookahead":
-        runs = [dict(lookahead=L, horizon=10) for L in (0, 2, 3, 4, 5, 6, 8, 10)]
-        runs += [dict(lookahead=L, horizon=20) for L in (0, 5, 10)]
-    elif args.part == "windows":
-        runs = [dict(rule=rule, options=options) for options in ({}, OFF)
-                for rule in ("gate", "centroids", "predicted")]
-    else:
-        runs = [dict(rule=rule, kind=kind, seed=seed) for kind, seed in (("crossing", 1), ("crossing", 2),
-                                                                         ("circling", 0))
-                for rule in ("centroids", "predicted")]
-    for kw in runs:
+    for kw in runs(args.part):
         print(json.dumps(measure(**kw)), flush=True)
 
 
