@@ -3,7 +3,7 @@ partition (cells tile the region) or a clear ValueError, never NaN or a crash.""
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from mpcc import ConvexPolygon, centroids, coverage_cost, voronoi_cells
@@ -47,6 +47,9 @@ def _partition_or_clear_error(p, region):
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), m=st.integers(2, 40),
        jitter=st.sampled_from([0.0, 1e-16, 1e-15, 1e-14, 1e-12, 1e-9, 1e-6]))
+# found by a random run: Qhull's triangulation lacked the edge between robots 0 and 1
+# (merged facets), so cell 0 was not cut by their bisector and the areas summed to 1.351
+@example(seed=18, m=18, jitter=1e-14)
 def test_nearly_collinear_robots(seed, m, jitter):
     rng = np.random.default_rng(seed)
     region = ConvexPolygon.box(0, 0, 1, 1)
@@ -158,3 +161,39 @@ def test_lloyd_and_one_at_a_time_from_collinear_starts(seed, m, horizontal):
     assert np.isfinite(res.costs).all() and np.all(np.diff(res.costs) <= 1e-12)
     rep = check_proposition1(one_at_a_time_map(region), line, region, iterations=3 * m)
     assert {cond for _, _, cond in rep.violations} <= {2}
+
+
+def test_exact_clipping_with_tied_distances():
+    # 16 robots on a circle about a 17th (found by a scan against the exact clipping):
+    # several are at the same rounded distance from the centre, and the nearest-first
+    # clipping's second query (k = 17) returned them in another order than its first
+    # (k = 16), so one neighbour never cut the centre's cell (its area 0.1528, not 0.1511)
+    from mpcc.coverage.cost import diagram_moments
+    from mpcc.coverage.geometry import _clip_cell, _diagram_by_clipping
+
+    p = np.array([
+                  [0.9277647777919793, 0.43678880211421967],
+                  [0.5282880579573848, 0.9251483121393995],
+                  [0.21793897001134155, 0.8161433270265657],
+                  [0.12389440923610301, 0.3010749280419854],
+                  [0.9226403733611219, 0.5874210742937681],
+                  [0.8833350688133603, 0.6962587666057092],
+                  [0.4342027719875766, 0.07546503917676811],
+                  [0.9045363441676074, 0.3465720728042687],
+                  [0.9002064471343196, 0.6599899561493148],
+                  [0.12093547274874183, 0.3069024453866692],
+                  [0.15653112093883342, 0.24789261825547892],
+                  [0.6235127899472422, 0.08672357381463619],
+                  [0.09582441289778854, 0.3690892258882231],
+                  [0.15991017070786606, 0.24325878553008562],
+                  [0.3043567777864942, 0.8763851158014764],
+                  [0.7736743196286286, 0.8302666944263117],
+                  [0.5040769799832259, 0.4977785403027951]])
+    region = ConvexPolygon.box(0, 0, 1, 1)
+    o, s = region.centroid, region.diameter
+    pts, poly = (p - o) / s, [tuple(v) for v in ((region.vertices - o) / s).tolist()]
+    every = ConvexPolygon._trusted(np.array(_clip_cell(16, pts.tolist(), range(16), poly)))   # all 16 bisectors
+    dg = _diagram_by_clipping(p, pts, o, s, poly)
+    assert diagram_moments(dg, None).mass[16] == pytest.approx(every.area * s**2, rel=1e-12)
+    assert voronoi_cells(p, region)[16].area == pytest.approx(every.area * s**2, rel=1e-12)
+    _assert_partition(p, region)

@@ -24,6 +24,14 @@ infinity into a triangle (nearly collinear robots), an exact clipping that
 visits the other robots nearest first (stopping once no farther robot can cut
 the cell) is used instead.
 
+Qhull's triangulation is not trusted blindly: on nearly degenerate input it can
+merge facets and triangulate them in a way that is not Delaunay. A cell read
+off the triangulation is used only where every Delaunay edge about it has a
+Voronoi edge of length >= 0 (locally Delaunay); a clipped cell contains the
+true one and is kept only where no robot is nearer to one of its vertices than
+its own, else it is clipped again nearest first. The cells' total area is
+checked against the region's last.
+
 All computation happens in a normalised frame (region centroid at the origin,
 region diameter 1), so tolerances are relative to the size of the region and
 the results are invariant under translation, rotation and scaling.
@@ -61,6 +69,16 @@ POSITION_TOL = 1e-9
 COINCIDENCE_TOL = 1e-10
 # Relative size below which polygon features (edges, turns, areas) count as zero.
 _SHAPE_TOL = 1e-12
+# Relative tolerance of the checks of Qhull's triangulation: a Voronoi edge of negative
+# length, a cell vertex nearer to another robot than to its own (rounding makes about 1e-16;
+# a false alarm only costs an exact clipping).
+_EMPTY_TOL = 1e-9
+# Largest vertices x robots for which the vertex check compares all distances (cheaper
+# than building and querying a k-d tree).
+_BRUTE_FORCE = 15000
+# Largest accepted difference of the cells' total area from the region's (normalised frame,
+# region diameter 1); exact cells tile to rounding error (about 1e-15).
+_PARTITION_TOL = 1e-10
 #: A polygon whose area is below this fraction of its size squared is refused as
 #: degenerate (size: the larger side of its bounding box, within a factor sqrt(2) of
 #: its diameter).  The MPC's constraints and the Voronoi cells of such a sliver are
@@ -566,22 +584,27 @@ def _clip_cell_nearest_first(i, pts, tree, region_poly):
 
     A robot at distance d from p_i can only cut the cell if d / 2 is less than
     the cell's radius about p_i, so the search stops once d exceeds twice that.
+    Each query asks for twice as many robots as the last; robots at tied distances
+    may come back in another order, so the ones already used are remembered by index.
     """
     m = len(pts)
     k = min(m, 16)
     poly = region_poly
-    done = 1
+    seen = {i}
     while True:
         dist, idx = tree.query(pts[i], k=k)
         dist, idx = np.atleast_1d(dist), np.atleast_1d(idx)
-        for d, j in zip(dist[done:], idx[done:]):
+        for d, j in zip(dist.tolist(), idx.tolist()):
+            if j in seen:
+                continue
+            seen.add(j)
             radius = max(np.hypot(x - pts[i][0], y - pts[i][1]) for x, y in poly)
             if d > 2.0 * radius:
                 return poly
-            poly = _clip_cell(i, pts, [int(j)], poly)
+            poly = _clip_cell(i, pts, [j], poly)
         if k == m:
             return poly
-        done, k = k, min(m, 2 * k)
+        k = min(m, 2 * k)
 
 
 def _fan(points, polygons):
@@ -663,7 +686,8 @@ def bounded_diagram(positions, region, check=True):
     A, b = region.halfspaces()
     b_n = (b - A @ origin) / scale
     # written as 'not inside' so that a non-finite circumcentre (a sliver triangle) counts as outside
-    cc_out = ~np.all(cc @ A.T <= b_n, axis=1)
+    with np.errstate(invalid="ignore", over="ignore"):      # inf * 0 of such a centre
+        cc_out = ~np.all(cc @ A.T <= b_n, axis=1)
     boundary = np.zeros(len(aug), dtype=bool)
     boundary[simp[cc_out].ravel()] = True
     boundary[m:] = True
@@ -672,7 +696,6 @@ def bounded_diagram(positions, region, check=True):
     hull_t, hull_k = np.nonzero(neigh < 0)
     boundary[simp[hull_t, (hull_k + 1) % 3]] = True
     boundary[simp[hull_t, (hull_k + 2) % 3]] = True
-
     # Voronoi edge dual to the Delaunay edge opposite local vertex k of triangle t
     t_idx, k_idx = np.nonzero(neigh > np.arange(len(simp))[:, None])
     other = neigh[t_idx, k_idx]
@@ -687,8 +710,22 @@ def bounded_diagram(positions, region, check=True):
     owner = np.concatenate([simp[t_idx, (k_idx + 1) % 3], simp[t_idx, (k_idx + 2) % 3]])
     ea = np.concatenate([first, second])
     eb = np.concatenate([second, first])
+    # Qhull's triangulation is not always Delaunay: on nearly degenerate input it merges
+    # facets and triangulates them anyhow (18 nearly collinear robots lost the edge
+    # between the two nearest). A Delaunay edge is locally Delaunay iff its Voronoi edge
+    # has length >= 0, i.e. its fan triangles are counter-clockwise; where one is not
+    # (beyond rounding), the robots of both triangles of the edge are clipped instead.
+    # Clipped cells are checked below.
     keep = ~boundary[owner]
     owner, ea, eb = owner[keep], ea[keep], eb[keep]
+    area2 = _fan_cross(pts, owner, ea, eb)
+    size2 = np.sum((ea - pts[owner]) ** 2 + (eb - pts[owner]) ** 2, axis=1)
+    bad = area2 < -_EMPTY_TOL * size2
+    if bad.any():
+        edge = np.flatnonzero(keep)[bad] % len(t_idx)
+        boundary[simp[np.concatenate([t_idx[edge], other[edge]])].ravel()] = True
+        keep = ~boundary[owner]
+        owner, ea, eb, area2 = owner[keep], ea[keep], eb[keep], area2[keep]
 
     # neighbour lists of the cells to clip, from the edges of their triangles
     both_s, both_d = np.concatenate([src, dst]), np.concatenate([dst, src])
@@ -700,11 +737,41 @@ def bounded_diagram(positions, region, check=True):
     pl = pts.tolist()
     nb_all = e_dst.tolist()
     for i in np.flatnonzero(boundary[:m]).tolist():
-        poly = _clip_cell(i, pl, nb_all[cuts[i]:cuts[i + 1]], region_poly)
-        polygons[i] = np.array(poly)
+        polygons[i] = np.array(_clip_cell(i, pl, nb_all[cuts[i]:cuts[i + 1]], region_poly))
     fo, fa, fb = _fan(pts, polygons)
+    # a clipped cell contains the true cell; it equals it when no robot is nearer to one
+    # of its vertices than its own (else a Delaunay neighbour was missing: clip exactly)
+    wrong = _nearer_robot(pts, fo, fa)
+    if wrong:
+        tree = cKDTree(pts)
+        for i in wrong:
+            polygons[i] = np.array(_clip_cell_nearest_first(i, pl, tree, region_poly))
+        fo, fa, fb = _fan(pts, polygons)
+    total = (area2.sum() + _fan_cross(pts, fo, fa, fb).sum()) / 2
+    if abs(total - region.area / scale**2) > _PARTITION_TOL:      # a safety net, not seen to fire
+        return _diagram_by_clipping(p, pts, origin, scale, region_poly)
     return _Diagram(p, origin, scale, pts, np.concatenate([owner, fo]), np.concatenate([ea, fa]),
                     np.concatenate([eb, fb]), polygons, ~boundary[:m])
+
+
+def _fan_cross(pts, owner, a, b):
+    """Doubled signed areas (T,) of the fan triangles ``(pts[owner], a, b)``."""
+    u, w = a - pts[owner], b - pts[owner]
+    return u[:, 0] * w[:, 1] - u[:, 1] * w[:, 0]
+
+
+def _nearer_robot(pts, owner, verts):
+    """Sorted indices ``i`` of ``owner`` with a vertex in ``verts`` nearer to another robot than to robot i."""
+    if not len(verts):
+        return []
+    rel = verts - pts[owner]
+    if len(verts) * len(pts) <= _BRUTE_FORCE:
+        nearest2 = np.min((verts[:, 0, None] - pts[None, :, 0]) ** 2 + (verts[:, 1, None] - pts[None, :, 1]) ** 2,
+                          axis=1)
+    else:
+        nearest2 = cKDTree(pts, balanced_tree=False).query(verts, k=1)[0] ** 2
+    wrong = nearest2 < (rel * rel).sum(axis=1) * (1 - 2 * _EMPTY_TOL)
+    return np.unique(owner[wrong]).tolist() if wrong.any() else []
 
 
 def _diagram_by_clipping(p, pts, origin, scale, region_poly):
