@@ -6,28 +6,15 @@ import json
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import pytest
+from mpcc_process import child_env, mpcc_argv, run_spec, sweep_spec, toml_text
 
 from mpcc.cli import main
 
-SWEEP = """
-[base.region]
-box = [0, 0, 1, 1]
-[base.fleet]
-model = "Bicycle"
-robots = 3
-seed = 0
-[base.run]
-iterations = 2
-horizon = 4
-backend = "ipopt"
-[grid]
-"fleet.seed" = [0, 1]
-"run.horizon" = [3, 4]
-"""
+BASE = run_spec(iterations=2, horizon=4, robots=3, backend="ipopt")
+SWEEP = toml_text(sweep_spec(BASE, {"fleet.seed": [0, 1], "run.horizon": [3, 4]}))
 
 
 def test_sweep_prints_and_writes_its_table(tmp_path, capsys):
@@ -66,11 +53,10 @@ def test_quiet_hides_only_the_bar(tmp_path, capsys):
 def _interrupt(argv, ready, tmp_path):
     """Start ``python -m mpcc argv`` in its own process group, wait until ``ready(stderr so
     far)``, then send SIGINT to the group (what Ctrl-C in a terminal does)."""
-    env = {**os.environ, "MPLBACKEND": "Agg", "PYTHONUNBUFFERED": "1"}
     out_file, err_file = tmp_path / "stdout.txt", tmp_path / "stderr.txt"
     with out_file.open("wb") as out, err_file.open("wb") as err:
-        proc = subprocess.Popen([sys.executable, "-m", "mpcc", *argv], stdout=out, stderr=err,
-                                start_new_session=True, env=env, cwd=tmp_path)
+        proc = subprocess.Popen(mpcc_argv(*argv), stdout=out, stderr=err, start_new_session=True,
+                                env=child_env(PYTHONUNBUFFERED="1"), cwd=tmp_path)
         deadline = time.monotonic() + 120
         while not ready(err_file.read_text(errors="replace")) and proc.poll() is None \
                 and time.monotonic() < deadline:
@@ -108,8 +94,7 @@ def test_ctrl_c_ends_run_with_one_line(tmp_path):
 @pytest.mark.slow
 def test_ctrl_c_ends_sweep_with_one_line(tmp_path):
     path = tmp_path / "sweep.toml"
-    path.write_text(SWEEP.replace('"run.horizon" = [3, 4]', '"run.iterations" = [1, 5000]')
-                    .replace('"fleet.seed" = [0, 1]', '"fleet.seed" = [0, 1, 2]'))
+    path.write_text(toml_text(sweep_spec(BASE, {"fleet.seed": [0, 1, 2], "run.iterations": [1, 5000]})))
     out = tmp_path / "out"
     code, _, stderr = _interrupt(["sweep", str(path), "--out", str(out), "--quiet"],
                                  lambda err: len(list((out / "runs").glob("*.json"))) >= 1, tmp_path)

@@ -7,13 +7,11 @@ nothing when loaded or plotted; a 200-byte ``.npz`` claiming 10**10 floats is a
 
 import io
 import json
-import os
-import subprocess
-import sys
 import zipfile
 
 import numpy as np
 import pytest
+from mpcc_process import run_mpcc
 from test_fleet_result import make_result
 
 import mpcc
@@ -42,9 +40,7 @@ def test_plot_of_a_crafted_file_runs_nothing(tmp_path):
     marker = tmp_path / "PWNED"
     path = _crafted(tmp_path, marker)
     FleetResult.load(path)
-    proc = subprocess.run([sys.executable, "-m", "mpcc", "plot", str(path), "--out",
-                           str(tmp_path / "figs")], check=False, capture_output=True, text=True, timeout=120,
-                          env={**os.environ, "MPLBACKEND": "Agg"})
+    proc = run_mpcc("plot", path, "--out", tmp_path / "figs", timeout=120)
     assert not marker.exists(), "plot ran the command named in the file"
     assert proc.returncode == 0, proc.stderr
     for name in ("fig1.png", "fig2.png", "fig3.png"):

@@ -10,27 +10,19 @@ import errno
 import os
 import signal
 import subprocess
-import sys
 import time
 
 import numpy as np
 import pytest
+from mpcc_process import child_env, mpcc_argv, run_spec, toml_text
 
-from mpcc import FleetResult
-from mpcc import _files
+from mpcc import FleetResult, _files
 from mpcc.cli import main
 
-SPEC = """
-[region]
-box = [0, 0, 1, 1]
-[fleet]
-model = "Bicycle"
-robots = 4
-seed = 3
-[run]
-iterations = {iterations}
-horizon = 5
-"""
+
+def _spec(iterations):
+    return toml_text(run_spec(iterations=iterations, horizon=5, robots=4, seed=3))
+
 
 SAME = ("states", "inputs", "references", "errors", "centroids", "costs", "updated", "success",
         "statuses", "solver_iterations", "fallback", "predictions", "planned_inputs",
@@ -38,15 +30,15 @@ SAME = ("states", "inputs", "references", "errors", "centroids", "costs", "updat
 
 
 def _cmd(spec, out, *extra):
-    return [sys.executable, "-m", "mpcc", "run", str(spec), "--out", str(out), "--quiet", *extra]
+    return mpcc_argv("run", spec, "--out", out, "--quiet", *extra)
 
 
 def test_sigkilled_run_resumes_bit_for_bit(tmp_path):
     iterations = 60
     spec = tmp_path / "spec.toml"
-    spec.write_text(SPEC.format(iterations=iterations))
+    spec.write_text(_spec(iterations))
     out = tmp_path / "killed"
-    env = {**os.environ, "MPLBACKEND": "Agg", "OMP_NUM_THREADS": "1"}
+    env = child_env()
     proc = subprocess.Popen(_cmd(spec, out, "--checkpoint-every", "2"), env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     checkpoint = out / "checkpoint.npz"
@@ -85,7 +77,7 @@ def test_unwritable_out_dir_is_found_before_the_run(tmp_path, monkeypatch):
     import mpcc.experiments.spec as spec_module
 
     spec = tmp_path / "spec.toml"
-    spec.write_text(SPEC.format(iterations=3))
+    spec.write_text(_spec(3))
     blocker = tmp_path / "file"
     blocker.write_text("")           # an out dir under a file can never be created
     ran = []

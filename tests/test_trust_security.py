@@ -1,22 +1,20 @@
 """Issue 23: trust documented; ``python -m mpcc`` keeps the current directory off the
 import path unless asked; bad ``module:factory`` strings; TLS for Dask sweeps."""
 
-import os
 import pathlib
 import re
 import shutil
 import subprocess
-import sys
 
 import pytest
+from mpcc_process import child_env, run_mpcc, run_spec, toml_text
 
 from mpcc import _validate
 from mpcc.cli import main
 from mpcc.experiments.spec import RunSpec, SpecError
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-BASE = {"region": {"box": [0, 0, 1, 1]}, "fleet": {"model": "Bicycle", "robots": 2, "seed": 0},
-        "run": {"iterations": 1, "horizon": 3, "backend": "ipopt"}}
+BASE = run_spec(backend="ipopt")
 
 EVIL = """
 import pathlib
@@ -27,26 +25,12 @@ def factory():
     return mpcc.Bicycle()
 """
 
-SPEC = """
-[region]
-box = [0, 0, 1, 1]
-[fleet]
-model = "evil_models:factory"
-robots = 2
-seed = 0
-[run]
-iterations = 1
-horizon = 3
-backend = "ipopt"
-"""
+SPEC = toml_text(run_spec(model="evil_models:factory", backend="ipopt"))
 
 
 def _run_in(cwd, *extra):
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    env["MPLBACKEND"] = "Agg"
-    return subprocess.run([sys.executable, "-m", "mpcc", "run", "spec.toml", "--out", "out",
-                           "--quiet", *extra], cwd=cwd, env=env, capture_output=True, text=True,
-                          timeout=300, check=False)
+    return run_mpcc("run", "spec.toml", "--out", "out", "--quiet", *extra, cwd=cwd,
+                    env=child_env(drop=("PYTHONPATH",)))
 
 
 def test_python_m_mpcc_does_not_import_from_the_current_directory(tmp_path):

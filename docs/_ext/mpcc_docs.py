@@ -497,8 +497,9 @@ def _widget_placeholders(app, doctree, docname):
             node.replace_self(note)
 
 
-def _lookup(path):
-    """The object at dotted ``path`` (``mpcc....``), or None."""
+def _lookup(path, missing=None):
+    """The object at dotted ``path`` (``mpcc....``): the longest importable module prefix, then
+    attributes; ``missing`` when there is none."""
     import importlib
 
     parts = path.split(".")
@@ -511,16 +512,14 @@ def _lookup(path):
             for attr in parts[cut:]:
                 obj = getattr(obj, attr)
         except AttributeError:
-            return None
+            return missing
         return obj
-    return None
+    return missing
 
 
 def _existing(target, module=None, klass=None, page=None):
     """Whether ``target`` names an object of mpcc: absolute, relative to the context (module,
     class), or relative to the module that defines the object the page documents."""
-    import importlib
-
     bases = [""]
     if module:
         bases += [module + "."] + ([f"{module}.{klass}."] if klass else [])
@@ -530,22 +529,9 @@ def _existing(target, module=None, klass=None, page=None):
         bases.append(home + ".")
         if isinstance(documented, type):
             bases.append(f"{home}.{documented.__qualname__}.")
-    for base in bases:
-        parts = (base + target).split(".")
-        if parts[0] != "mpcc":
-            continue
-        for cut in range(len(parts), 0, -1):
-            try:
-                obj = importlib.import_module(".".join(parts[:cut]))
-            except ImportError:
-                continue
-            try:
-                for attr in parts[cut:]:
-                    obj = getattr(obj, attr)
-            except AttributeError:
-                break
-            return True
-    return False
+    absent = object()
+    return any((base + target).split(".")[0] == "mpcc" and _lookup(base + target, absent) is not absent
+               for base in bases)
 
 
 def _undocumented_reference(app, env, node, contnode):

@@ -118,15 +118,22 @@ class Kernel:
         """
         if self.kind == "rbf":
             return np.exp(-0.5 * d2 / self.length_scale ** 2)
-        a = np.sqrt(5.0 * d2) / self.length_scale
+        a = self._matern_distance(d2)
         return (1.0 + a + a * a / 3.0) * np.exp(-a)
 
-    def __call__(self, X, Y=None):
-        """The (n, m) covariance matrix ``k(X_i, Y_j)`` (``Y = X`` by default)."""
+    def _matern_distance(self, d2):
+        return np.sqrt(5.0 * d2) / self.length_scale
+
+    def _gram_sq_dist(self, X, Y=None):
+        """Squared distances between X and Y (= X: the diagonal exactly 0)."""
         d2 = self._sq_dist(X, X if Y is None else Y)
         if Y is None:
             d2[np.diag_indices_from(d2)] = 0.0
-        return self.variance * self.correlation(d2)
+        return d2
+
+    def __call__(self, X, Y=None):
+        """The (n, m) covariance matrix ``k(X_i, Y_j)`` (``Y = X`` by default)."""
+        return self.variance * self.correlation(self._gram_sq_dist(X, Y))
 
     def diag(self, X):
         """(n,) ``k(X_i, X_i) = s²``.
@@ -148,7 +155,7 @@ class Kernel:
         Parameters
         ----------
         X : (n, 2) ndarray
-            Points.
+            The points of the Gram matrix.
 
         Returns
         -------
@@ -156,13 +163,12 @@ class Kernel:
         dK : (2, n, n) ndarray
             Derivatives with respect to the log-hyperparameters.
         """
-        d2 = self._sq_dist(X, X)
-        d2[np.diag_indices_from(d2)] = 0.0
+        d2 = self._gram_sq_dist(X)
         K = self.variance * self.correlation(d2)
         if self.kind == "rbf":
             dl = K * d2 / self.length_scale ** 2
         else:
-            a = np.sqrt(5.0 * d2) / self.length_scale
+            a = self._matern_distance(d2)
             dl = self.variance * (a * a / 3.0) * (1.0 + a) * np.exp(-a)
         return K, np.stack([K, dl])
 

@@ -10,17 +10,8 @@ initial states from it, and runs :func:`mpcc.simulate_mpcc`.  The same dicts
 are what :func:`mpcc.sweep` sends to its workers: plain data, never CasADi
 objects.
 
-Example::
-
-    [region]
-    box = [0, 0, 1, 1]
-    [fleet]
-    model = "Bicycle"
-    robots = 4
-    seed = 0
-    [run]
-    iterations = 100
-    horizon = 20
+``mpcc.experiments.schema.EXAMPLE`` is an example spec (shown by ``python -m mpcc run
+--help`` and on the docs' "Run specs" page).
 """
 
 from __future__ import annotations
