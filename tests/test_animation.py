@@ -1,5 +1,7 @@
 """FleetResult animations: frames, files, the notebook player, colours of large fleets."""
 
+import warnings
+
 import matplotlib
 import matplotlib.pyplot as plt
 import numpy as np
@@ -47,9 +49,10 @@ def test_notebook_player_is_html_with_every_frame(lloyd_result):
     assert html.count("data:image/png;base64") == 2 or "frames[1]" in html
 
 
-def test_deprecated_result_method_is_the_same_animation(tmp_path, lloyd_result):
+def test_result_method_is_the_same_animation_without_a_warning(tmp_path, lloyd_result):
     res = lloyd_result()
-    with pytest.warns(DeprecationWarning, match=r"FleetResult.animate .* mpcc.animate_fleet"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")          # FleetResult.animate is public (DESIGN.md)
         anim = res.animate(tmp_path / "a.gif", frames=2)
     assert Image.open(tmp_path / "a.gif").n_frames == 2 and list(anim.frames) == [0, res.iterations]
 

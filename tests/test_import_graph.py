@@ -35,7 +35,7 @@ ALLOWED = {
     ("layer", "mpcc.fleet.result", "mpcc.viz.fleet"):
         "hygiene: the deprecated FleetResult.plot_* shims (plot_speed too); removed with them in the next release",
     ("layer", "mpcc.fleet.result", "mpcc.viz.animation"):
-        "hygiene: the deprecated FleetResult.animate shim; removed with it in the next release",
+        "public: FleetResult.animate (DESIGN.md) calls viz's animate_fleet, imported when it is called",
     ("import mpcc", "mpcc.experiments.spec", "mpcc"):
         "package (mpcc/experiments/spec.py): the spec resolves names through the facade",
     ("private", "mpcc.experiments.sweep", "mpcc.experiments.spec._read_toml"):

@@ -401,7 +401,7 @@ class FleetResult:
         return plot_speed(self, robot, ax=ax, label=label)
 
     def animate(self, path=None, frames=None, density=None, **kwargs):
-        """The run as an animation (deprecated: call :func:`mpcc.animate_fleet` with the result).
+        """The run as an animation: ``mpcc.animate_fleet(self, ...)``.
 
         Parameters
         ----------
@@ -418,8 +418,8 @@ class FleetResult:
         -------
         FleetAnimation
         """
-        _deprecated_plot('animate', 'animate_fleet')
-        from ..viz.animation import animate_fleet  # noqa: I001 -- a deprecated shim (viz sits above fleet)
+        # public (DESIGN.md); viz sits above fleet, so the import waits for the call
+        from ..viz.animation import animate_fleet  # noqa: I001
 
         return animate_fleet(self, path=path, frames=frames, density=density, **kwargs)
 
