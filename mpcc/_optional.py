@@ -21,7 +21,7 @@ def require(module, feature):
     module : str
         The module to import (a key of :data:`EXTRAS`).
     feature : str
-        What needs it, for the message (``"mpcc.fleet_slider"``).
+        What needs it, for the message (``"mpcc.viz.fleet_explorer"``).
 
     Returns
     -------

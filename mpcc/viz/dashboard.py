@@ -114,7 +114,7 @@ class Dashboard:
     """
 
     def __init__(self, iterations=30):
-        w = require("ipywidgets", "mpcc.viz.dashboard.Dashboard")
+        w = require("ipywidgets", "mpcc.viz.Dashboard")
 
         style = {"description_width": "90px"}
         c = self.controls = {

@@ -45,7 +45,7 @@ def plot_closed_loop(result, model, predictions_every=5, ax=None):
     Axes
     """
     if not isinstance(result, ClosedLoop):
-        raise ValueError("result must be a ClosedLoop (from mpcc.mpc.closed_loop)")
+        raise ValueError("result must be a ClosedLoop (from mpcc.closed_loop)")
     ax = new_axes(ax, (5, 5))
     _region_outline(ax, model)
     C = model.C
@@ -145,7 +145,7 @@ class MPCTuningPanel:
     """
 
     def __init__(self, model, x0, reference, steps=40):
-        w = require("ipywidgets", "mpcc.MPCTuningPanel")
+        w = require("ipywidgets", "mpcc.viz.MPCTuningPanel")
 
         self.model, self.x0 = model, np.asarray(x0, dtype=float)
         self.steps = int(steps)

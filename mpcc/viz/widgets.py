@@ -272,7 +272,7 @@ def rerun_panel(positions=None, robots=4, horizon=20, iterations=40, density="un
         (Dropdown) and ``"run"`` (Button).  ``state["result"]`` holds the last
         FleetResult.
     """
-    w = require("ipywidgets", "mpcc.rerun_panel")
+    w = require("ipywidgets", "mpcc.viz.rerun_panel")
     import matplotlib.pyplot as plt
 
     from ..experiments.paper import PAPER_MPC_OPTIONS, paper_setup
