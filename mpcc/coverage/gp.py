@@ -497,10 +497,12 @@ class GPDensity:
         Parameters
         ----------
         q : (K, 2) array_like
+            Query points.
 
         Returns
         -------
         (K,) ndarray
+            μ at each point (the prior mean before any sample).
         """
         return self._moments(q, False)[0]
 
@@ -510,10 +512,12 @@ class GPDensity:
         Parameters
         ----------
         q : (K, 2) array_like
+            Query points.
 
         Returns
         -------
         (K,) ndarray
+            σ >= 0 at each point (the prior's before any sample).
         """
         return np.sqrt(self._moments(q, True)[1])
 
