@@ -135,8 +135,9 @@ def test_result_plot_methods_warn_and_draw_what_the_function_draws(method, funct
 
 
 # a deprecated spelling used in the repository's own notebooks, docs or examples
+# (FleetResult.animate is public, DESIGN.md; its plot_* methods are deprecated)
 _OLD = re.compile(r"\bmpcc\.(" + "|".join(DEPRECATED) + r")\b|"
-                  r"\.(animate|plot_snapshots|plot_cost_history|plot_trajectories|plot_speed)\(")
+                  r"\.(plot_snapshots|plot_cost_history|plot_trajectories|plot_speed)\(")
 _FROM = re.compile(r"from mpcc import \(?([^)\n]*(?:\n[^)\n]*)*?)\)?\n")
 
 
