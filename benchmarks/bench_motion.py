@@ -1,8 +1,8 @@
 """Issue 19: how the robots move, before and after the motion defaults (docs/motion.md).
 
 Cases (fleet runs of Algorithm 1; "before" is the default ``MPCOptions`` (no motion term),
-"after" ``MPCOptions.VEHICLE_MOTION``: the input-rate cost on a wheeled model's speed and the
-steady-state continuity):
+"after" ``MPCOptions.VEHICLE_MOTION``: the input-rate cost on a wheeled model's speed, the
+steady-state continuity and the path cost):
 
 * ``paper``: Section 6 (4 bicycles, unit square, its MPC options), 100 iterations;
 * ``hexagon``: 6 bicycles, irregular hexagon, Gaussian mixture (``hexagon_case.py``), 300;
@@ -42,8 +42,8 @@ if HERE not in sys.path:
 
 from hexagon_case import hexagon_case  # noqa: E402
 
-BEFORE = {"input_rate_weight": 0.0, "steady_state_weight": 0.0}
-"""No motion term (the defaults, written out)."""
+BEFORE = {"input_rate_weight": 0.0, "steady_state_weight": 0.0, "path_weight": 0.0}
+"""No motion term (the paper's problem (4)-(5), written out)."""
 AFTER = dict(mpcc.MPCOptions.VEHICLE_MOTION)
 """The motion terms of issue 19."""
 
