@@ -32,7 +32,7 @@ def test_path_cost_is_the_smoothed_distance_of_the_plan(model):
     assert on.plan_cost(z, p) - off.plan_cost(z, p) == pytest.approx(expected, rel=1e-10)
 
 
-def test_path_cost_vanishes_at_rest_and_none_is_a_twentieth_of_the_target_weight():
+def test_path_cost_vanishes_at_rest_and_none_is_a_hundredth_of_the_target_weight():
     model = mpcc.Bicycle().with_region(SQUARE)
     off, on = _controllers(model)
     x0 = np.array([0.3, 0.4, 0.2, 0.0])
@@ -41,7 +41,7 @@ def test_path_cost_vanishes_at_rest_and_none_is_a_twentieth_of_the_target_weight
     assert on.plan_cost(z, p) == pytest.approx(off.plan_cost(z, p), abs=1e-14)
     from mpcc.control.ocp import motion_weights
 
-    assert motion_weights(mpcc.MPCOptions(target_weight=40.0, path_weight=None), model)["path_weight"] == 2.0
+    assert motion_weights(mpcc.MPCOptions(target_weight=40.0, path_weight=None), model)["path_weight"] == 0.4
     assert motion_weights(mpcc.MPCOptions(path_weight=0.5), model)["path_weight"] == 0.5
     with pytest.raises(ValueError, match="path_weight"):
         mpcc.MPCOptions(path_weight=-1.0)

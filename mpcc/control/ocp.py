@@ -336,7 +336,7 @@ def motion_weights(options, model):
         Its ``input_rate_weight`` ((nu, nu), (nu,), a scalar times the input weight R, or
         None: 10 R on ``model.speed_input``), ``steady_state_weight`` (a scalar on the free
         steady-state variables s, or (nw, nw)/(nw,) on all of w), ``forward_weight`` and
-        ``path_weight`` (None: ``target_weight / 20``).
+        ``path_weight`` (None: ``target_weight / 100``).
     model : Model
 
     Returns
@@ -361,7 +361,7 @@ def motion_weights(options, model):
         free[np.flatnonzero(np.abs(np.asarray(model.C)).sum(axis=0))] = 0.0
     steady = _square(options.steady_state_weight, nw, "steady_state_weight", scale=np.diag(free))
     path = options.path_weight
-    path = float(options.target_weight) / 20.0 if path is None else float(path)
+    path = float(options.target_weight) / 100.0 if path is None else float(path)
     return {"rate_weight": rate, "steady_weight": steady, "forward_weight": float(options.forward_weight),
             "path_weight": path}
 

@@ -123,8 +123,10 @@ class MPCOptions:
     at rest, hence at every steady state, so the tracking argument of problem (4) is
     unchanged; it removes the slow back-and-forth around the reference, whose quadratic
     costs are tiny, and leaves the robot where the target cost puts it (for the norm target
-    cost, linear in distance as well, keep ``w_p`` well below ``target_weight``).  None:
-    ``target_weight / 20``; 0 (default) switches it off."""
+    cost, linear in distance as well, keep ``w_p`` well below ``target_weight``).  Its
+    curvature at rest is ``w_p / eps``: much above ``target_weight / 100`` a wheeled robot at
+    rest facing across its reference becomes a strict local minimum and stays there
+    (docs/motion.md).  None: ``target_weight / 100``; 0 (default) switches it off."""
     max_solver_iterations: int = None
     """Iteration cap of every solver call (None: 300); small values inject faults."""
     solver_options: dict = None
