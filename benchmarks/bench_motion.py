@@ -1,8 +1,8 @@
 """Issue 19: how the robots move, before and after the motion defaults (docs/motion.md).
 
-Cases (fleet runs of Algorithm 1; "before" is the default ``MPCOptions`` (no motion term),
-"after" ``MPCOptions.VEHICLE_MOTION``: the input-rate cost on a wheeled model's speed and the
-steady-state continuity):
+Cases (fleet runs of Algorithm 1; "before" is ``MPCOptions.PAPER`` (no motion term: the paper's
+cost, the defaults before issue 19), "after" the defaults: the input-rate cost on a wheeled
+model's speed and the steady-state continuity):
 
 * ``paper``: Section 6 (4 bicycles, unit square, its MPC options), 100 iterations;
 * ``hexagon``: 6 bicycles, irregular hexagon, Gaussian mixture (``hexagon_case.py``), 300;
@@ -42,10 +42,10 @@ if HERE not in sys.path:
 
 from hexagon_case import hexagon_case  # noqa: E402
 
-BEFORE = {"input_rate_weight": 0.0, "steady_state_weight": 0.0}
-"""No motion term (the defaults, written out)."""
-AFTER = dict(mpcc.MPCOptions.VEHICLE_MOTION)
-"""The motion terms of issue 19."""
+BEFORE = dict(mpcc.MPCOptions.PAPER)
+"""No motion term: the paper's cost (5), the defaults before issue 19."""
+AFTER = {}
+"""The defaults: the motion terms of issue 19."""
 
 TARGETS = {"paper_H_ratio": 1.002, "paper_wall_ratio": 1.2, "static_reversals": 3, "static_path_ratio": 1.3,
            "moving_reversals_per_60": 5, "moving_cost_ratio": 1.1}

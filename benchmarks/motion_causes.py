@@ -43,8 +43,8 @@ ONE = {"lateral": ([0.5, 0.3, 0.0, 0.0], [0.5, 0.6]), "behind": ([0.6, 0.5, 0.0,
 
 OFF = {"input_rate_weight": 0.0, "steady_state_weight": 0.0}
 VARIANTS = [
-    ("off (the defaults)", OFF, {}),
-    ("MPCOptions.VEHICLE_MOTION", dict(mpcc.MPCOptions.VEHICLE_MOTION), {}),
+    ("off (MPCOptions.PAPER)", OFF, {}),
+    ("the defaults (issue 19)", dict(mpcc.MPCOptions.VEHICLE_MOTION), {}),
     ("rate on v, 10 x R_v, no continuity", {"input_rate_weight": [1.0, 0.0], "steady_state_weight": 0.0}, {}),
     ("rate on v and steering, 10 x R", {"input_rate_weight": 10.0, "steady_state_weight": 0.0}, {}),
     ("continuity of s only, S = 0.1", {"input_rate_weight": 0.0, "steady_state_weight": 0.1}, {}),

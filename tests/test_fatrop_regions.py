@@ -73,6 +73,7 @@ def test_row_order_is_gap_then_path_per_stage():
     model = Unicycle().with_region(REGIONS["pentagon"])
     mpc = TrackingMPC(model, horizon=4)
     o = mpc.ocp
+    assert o.idx_v.size          # the default input-rate cost carries the previous speed as a state
     J = ca.Function("J", [o.nlp["x"], o.nlp["p"]], [ca.jacobian(o.nlp["g"], o.nlp["x"])])
     sp = J.sparsity_out(0)
     cols = [set() for _ in range(sp.size1())]
@@ -80,7 +81,7 @@ def test_row_order_is_gap_then_path_per_stage():
         cols[r].add(c)
     stage_of = np.full(o.nlp["x"].numel(), -1)
     for k in range(mpc.horizon + 1):
-        stage_of[o.idx_x[k]] = stage_of[o.idx_w[k]] = k
+        stage_of[o.idx_x[k]] = stage_of[o.idx_w[k]] = stage_of[o.idx_v[k]] = k   # v: previous inputs
         if k < mpc.horizon:
             stage_of[o.idx_u[k]] = k
     for k, (a, b) in enumerate(o.g_stage):

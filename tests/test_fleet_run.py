@@ -15,7 +15,10 @@ from mpcc import (
 from mpcc.experiments.paper import paper_setup
 from mpcc.fleet import reference_gate
 
-K, N = 6, 8
+# 8 iterations: with the motion terms (the defaults since issue 19) robot 0, 0.035 from its
+# first reference and facing away from it, swings out before it comes in, so the paper's gate
+# first updates at iteration 6 (without them, at iteration 0)
+K, N = 8, 8
 
 
 def bicycle_step(x, u, Ts=0.1, L=0.005):

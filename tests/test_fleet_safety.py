@@ -208,15 +208,24 @@ def test_threads_and_checkpoint_resume_are_bit_identical_with_cells(tmp_path):
         mpcc.simulate_mpcc(model, x0, Q, iterations=4, checkpoint=ck, **{**kw, "safety_radius": 0.06})
 
 
-def test_paper_reproduction_with_safety_radius_reaches_the_grid():
+@pytest.mark.parametrize("problem", ["paper", "defaults"])
+def test_paper_reproduction_with_safety_radius_reaches_the_grid(problem):
     setup = mpcc.paper_setup()
+    options = setup.mpc_options.replace(**(mpcc.MPCOptions.PAPER if problem == "paper" else {}))
     res = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=100, horizon=setup.horizon,
                              backend="fatrop", progress=False, safety_radius=0.02,
-                             optimal_cost=setup.optimal_cost, mpc_options=setup.mpc_options)
+                             optimal_cost=setup.optimal_cost, mpc_options=options)
     s = res.summary()
+    assert s["separation_violations"] == 0 and s["max_constraint_violation"] == 0.0
+    assert np.all(res.min_separation >= 0.04 - 1e-9) and res.success.all()
+    assert mpcc.check_proposition1(res).holds
+    if problem == "defaults":
+        # the motion terms slow the end game (docs/motion.md): measured H(100) = 1.0011 x 1/24
+        # and 0.0062 from the centroids; the target of issue 19 is H(100) <= 1.002 x 1/24
+        assert s["final_cost"] <= 1.002 * setup.optimal_cost
+        return
     assert s["final_cost"] - setup.optimal_cost < 1e-5 * setup.optimal_cost
-    assert s["max_distance_to_centroid"] < 2e-3 and s["separation_violations"] == 0
-    assert np.all(res.min_separation >= 0.04 - 1e-9) and s["max_constraint_violation"] == 0.0
+    assert s["max_distance_to_centroid"] < 2e-3
     grid = np.array([[0.25, 0.25], [0.25, 0.75], [0.75, 0.25], [0.75, 0.75]])
     assert np.allclose(np.sort(res.positions[-1], axis=0), np.sort(grid, axis=0), atol=2e-3)
 

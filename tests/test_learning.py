@@ -22,7 +22,12 @@ def _x0(model):
 
 
 def _run(learning=None, density=None, iterations=K, **kw):
+    # the paper's cost (no motion terms): the bounds below were measured on it.  With the motion
+    # terms (the defaults since issue 19) the fleet travels to the peak more slowly after the
+    # exploration: the final true H is 1.040 x the oracle's at K = 60, 1.016 x at K = 100
+    # (docs/motion.md)
     model = mpcc.Bicycle()
+    kw.setdefault("mpc_options", mpcc.MPCOptions(**mpcc.MPCOptions.PAPER))
     return mpcc.simulate_mpcc(model, _x0(model), Q, density=density, iterations=iterations, horizon=N,
                               progress=False, learning=learning, **kw)
 

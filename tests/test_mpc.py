@@ -40,7 +40,9 @@ CASES = [([0.05, 0.15, 0, 0], [0.25, 0.25]),
 
 @pytest.mark.parametrize("x0, reference", CASES)
 def test_bicycle_closed_loop_reaches_reference(mpc, bicycle, x0, reference):
-    states, inputs, sols = closed_loop(mpc, x0, reference, 45)
+    # 60 steps: with the input-rate cost (a default since issue 19) the lateral offset of
+    # 0.01 (the last case) is parked without reversing, and takes 47 steps instead of 16
+    states, inputs, sols = closed_loop(mpc, x0, reference, 60)
     assert all(s.success and not s.fallback for s in sols), [s.status for s in sols if not s.success]
     assert np.max(bicycle.state_violation(states)) <= 1e-6
     assert np.max(bicycle.input_violation(inputs)) <= 1e-6
@@ -50,9 +52,11 @@ def test_bicycle_closed_loop_reaches_reference(mpc, bicycle, x0, reference):
         np.testing.assert_allclose(sols[k].x_pred[1], states[k + 1], rtol=0, atol=1e-7)
     dist = np.linalg.norm(states[:, :2] - reference, axis=1)
     assert dist[-1] < 1e-3, dist[-1]
-    # once there it stays (the steady-state terminal set is invariant under u = u_bar = 0)
-    first = int(np.argmax(dist < 1e-3))
-    assert np.all(dist[first:] < 1e-3)
+    # once there at rest it stays (the steady-state terminal set is invariant under
+    # u = u_bar = 0); a robot with the input-rate cost may pass within 1e-3 while braking
+    at_rest = np.r_[False, np.abs(inputs[:, 0]) < 1e-3]
+    first = int(np.argmax((dist < 1e-3) & at_rest))
+    assert first > 0 and np.all(dist[first:] < 1e-3)
 
 
 def test_solution_shapes_and_terminal_set(mpc):

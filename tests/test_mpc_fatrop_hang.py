@@ -1,6 +1,7 @@
 """Regression: warm-started fatrop solves that fatrop 1.1.8 never returned from.
 
-Each data file holds one robot of a bicycle fleet (paper options, N = 20): its
+Each data file holds one robot of a bicycle fleet (paper options, N = 20, the paper's
+cost: ``MPCOptions.PAPER``): its
 state, its new reference and its previous plan (the warm start).
 ``mpc_fatrop_hang_warm_start.json``: robot 22 of 25 in the 5 x 5 square at
 iteration 5, which hangs with fatrop's default ``linsol_lu_fact_tol`` (<= 1e-5);
@@ -27,7 +28,7 @@ CASES = [("mpc_fatrop_hang_warm_start.json", {}),
 CHILD = r"""
 import json, sys
 import numpy as np
-from mpcc import Bicycle, ConvexPolygon, TrackingMPC
+from mpcc import Bicycle, ConvexPolygon, MPCOptions, TrackingMPC
 from mpcc.control import MPCSolution
 c = json.load(open(sys.argv[1]))
 extra = json.loads(sys.argv[2])
@@ -36,7 +37,8 @@ warm = MPCSolution(u0=np.array(c["u_pred"][0]), x_pred=np.array(c["x_pred"]), u_
                    cost=0.0, success=True, status="", solve_time=0.0, iterations=0, fallback=False,
                    w=np.array(c["w"]))
 model = Bicycle().with_region(ConvexPolygon.box(0, 0, c["side"], c["side"]))
-mpc = TrackingMPC(model, horizon=20, backend="fatrop", norm_epsilon=1e-3,
+# the problem the data were recorded with: the paper's cost, no motion terms
+mpc = TrackingMPC(model, horizon=20, backend="fatrop", norm_epsilon=1e-3, **MPCOptions.PAPER,
                   solver_options={"ipopt.bound_relax_factor": 0.0, **extra})
 sol = mpc.solve(c["x0"], c["reference"], warm_start=warm)
 cold = mpc.solve(c["x0"], c["reference"])

@@ -24,9 +24,11 @@ Cost (5), summed from l = 0 so that u_0 is penalised too::
 with ``l_N = |.|_P^2`` for the ellipsoid terminal set and 0 otherwise, and
 ``l_t = w_t |.|^2`` (quadratic) or ``w_t (sqrt(|.|^2 + eps^2) - eps)`` (norm: a
 smoothed Euclidean norm, Ferramosca's exact-penalty offset cost; eps is
-documented in :class:`mpcc.MPCOptions`).  Two motion terms may be added (issue 19,
-``docs/motion.md``), ``|u_0 - u_prev|_Rd^2 + |w - w_prev|_S^2``, with the input applied
-at the previous step and the previous artificial steady state as parameters.
+documented in :class:`mpcc.MPCOptions`).  Two motion terms are added by default (issue 19,
+``docs/motion.md``; ``MPCOptions.PAPER`` switches both off), the input-rate cost
+``sum_{l=0}^{N} |u_l - u_{l-1}|_Rd^2`` (u_{-1} = u_prev, u_N = u_bar) and the steady-state
+continuity ``|w - w_prev|_S^2``, with the input applied at the previous step and the
+previous artificial steady state as parameters.
 """
 
 from __future__ import annotations

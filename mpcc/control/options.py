@@ -99,20 +99,23 @@ class MPCOptions:
     one used.  A failed fatrop solve is retried by IPOPT.  ``"rti"`` takes
     ``solver_options`` ``"rti.<name>"`` for the fields of
     :class:`mpcc.control.rti.RTISettings`."""
-    input_rate_weight: object = 0.0
+    input_rate_weight: object = None
     """Weight Rd of the input-rate cost ``sum_{l=0}^{N} |u_l - u_{l-1}|_Rd^2`` over the whole
     horizon, with u_{-1} the input applied at the previous step (a parameter of the problem)
-    and u_N = u_bar.  A scalar multiplies R; an (nu,) diagonal or (nu, nu) PSD matrix is Rd
-    itself; 0 (default) switches it off; None: 10 times R on the speed of a wheeled model
-    (``model.speed_input``: the Bicycle's and the Unicycle's v), off for the other models.
-    With ``steady_state_weight=0.1`` it stops the bicycles' back-and-forth
-    (``MPCOptions.VEHICLE_MOTION``, docs/motion.md)."""
-    steady_state_weight: object = 0.0
+    and u_N = u_bar.  None (default): 10 times R on the speed of a wheeled model
+    (``model.speed_input``: the Bicycle's and the Unicycle's v), off for the other models
+    (e.g. a user model from ``Model.from_continuous``, unless it declares ``speed_input``); a
+    scalar multiplies R; an (nu,) diagonal or (nu, nu) PSD matrix is Rd itself; 0 switches it
+    off (the paper's cost (5), ``MPCOptions.PAPER``).  With ``steady_state_weight`` it stops
+    the bicycles' back-and-forth (docs/motion.md)."""
+    steady_state_weight: object = 0.1
     """Weight S of the steady-state continuity cost ``|w - w_prev|_S^2`` (w_prev: the previous
-    solve's artificial steady state, a parameter).  A scalar weighs the free steady-state
+    solve's artificial steady state, a parameter; the steady state at the robot's position
+    for a solve without a warm start).  A scalar (default 0.1) weighs the free steady-state
     variables (the bicycle's heading and steering; for ``w = (x_bar, u_bar)`` all of w but
     the position), never r_bar, so the artificial reference still follows the reference;
-    an (nw,) diagonal or (nw, nw) PSD matrix weighs all of w; 0 (default) switches it off."""
+    an (nw,) diagonal or (nw, nw) PSD matrix weighs all of w; 0 switches it off (the
+    paper's cost (5), ``MPCOptions.PAPER``)."""
     forward_weight: float = 0.0
     """Weight w_f >= 0 of the reverse-driving cost ``w_f min(u_l[0], 0)^2`` at every stage l:
     for wheeled models, whose first input is the speed, it makes driving backwards dearer
@@ -129,11 +132,13 @@ class MPCOptions:
     runs (measurements: ``docs/backend_notes.md``).  ``True`` without a C compiler raises
     ``ValueError`` when the controller is built."""
 
+    PAPER = {"input_rate_weight": 0.0, "steady_state_weight": 0.0}
+    """Both motion terms off: the cost (5) of the paper exactly, the problem of mpcc before
+    issue 19 (``MPCOptions(**MPCOptions.PAPER)`` or ``options.replace(**MPCOptions.PAPER)``).
+    The robots then reverse to steer (docs/motion.md)."""
+
     VEHICLE_MOTION = {"input_rate_weight": None, "steady_state_weight": 0.1}
-    """The motion terms that make wheeled robots drive without back-and-forth (issue 19,
-    docs/motion.md): ``MPCOptions(**MPCOptions.VEHICLE_MOTION)`` or
-    ``options.replace(**MPCOptions.VEHICLE_MOTION)``.  Not the default: with them the rti
-    backend's closed loop and some closed-loop tests of the defaults do not pass yet."""
+    """The motion terms of issue 19 (docs/motion.md), written out: the defaults."""
 
     def __post_init__(self):
         check_count(self.horizon, "horizon", "horizon", 1)

@@ -344,16 +344,21 @@ class RealTimeIteration:
         First :meth:`TrackingMPC.solve` from the previous plan; if its plan lags too
         (it converged back to the stationary point of a robot at rest beside its
         reference, which its own stall test, at 1e-6, does not catch), also a solve
-        from a wiggled start (:meth:`TrackingMPC._perturbed_guess`), the cheaper
-        plan kept.  Measured: on the hexagon case the warm solve alone escapes
+        from a wiggled start (:meth:`WarmStarts.perturbed_guess`; with the input-rate
+        cost a wider wiggle when the small one falls back into the parked point), the
+        cheapest plan kept.  Measured: on the hexagon case the warm solve alone escapes
         where the wiggle alone does not, at M = 100 the wiggle where the warm solve
         does not (78 exact solves in 6 iterations against 3).
         """
-        mpc = self.mpc
+        mpc, ws = self.mpc, self.mpc.warm_starts
         sol = self._exact(x0, reference, warm_start, p)
         sol = None if sol.fallback else sol
-        if sol is None or self._lagging(x0, reference, sol):
-            other, status, dt, its = mpc.exact.attempt(mpc.warm_starts.perturbed_guess(x0, warm_start.w),
+        # with the input-rate cost the parked point is a strict local minimum that the
+        # 0.01 wiggle can fall back into: then a wiggle of a tenth of the input bounds
+        for amplitude in (0.01, ws.wide_wiggle()):
+            if sol is not None and not self._lagging(x0, reference, sol):
+                break
+            other, status, dt, its = mpc.exact.attempt(ws.perturbed_guess(x0, warm_start.w, amplitude),
                                                        None, None, p, x0, reference)
             if other is not None and (sol is None or other.cost < sol.cost):
                 other.status = status
