@@ -2,7 +2,7 @@
 
 Cases (fleet runs of Algorithm 1; "before" is ``MPCOptions.PAPER`` (no motion term: the paper's
 cost, the defaults before issue 19), "after" the defaults: the input-rate cost on a wheeled
-model's speed and the steady-state continuity):
+model's speed, the steady-state continuity and the path cost):
 
 * ``paper``: Section 6 (4 bicycles, unit square, its MPC options), 100 iterations;
 * ``hexagon``: 6 bicycles, irregular hexagon, Gaussian mixture (``hexagon_case.py``), 300;
