@@ -24,9 +24,11 @@ Cost (5), summed from l = 0 so that u_0 is penalised too::
 with ``l_N = |.|_P^2`` for the ellipsoid terminal set and 0 otherwise, and
 ``l_t = w_t |.|^2`` (quadratic) or ``w_t (sqrt(|.|^2 + eps^2) - eps)`` (norm: a
 smoothed Euclidean norm, Ferramosca's exact-penalty offset cost; eps is
-documented in :class:`mpcc.MPCOptions`).  Two motion terms may be added (issue 19,
-``docs/motion.md``), ``|u_0 - u_prev|_Rd^2 + |w - w_prev|_S^2``, with the input applied
-at the previous step and the previous artificial steady state as parameters.
+documented in :class:`mpcc.MPCOptions`).  Two motion terms are added by default (issue 19,
+``docs/motion.md``; ``MPCOptions.PAPER`` switches both off), the input-rate cost
+``sum_{l=0}^{N} |u_l - u_{l-1}|_Rd^2`` (u_{-1} = u_prev, u_N = u_bar) and the steady-state
+continuity ``|w - w_prev|_S^2``, with the input applied at the previous step and the
+previous artificial steady state as parameters.
 """
 
 from __future__ import annotations
@@ -336,7 +338,7 @@ def motion_weights(options, model):
         Its ``input_rate_weight`` ((nu, nu), (nu,), a scalar times the input weight R, or
         None: 10 R on ``model.speed_input``), ``steady_state_weight`` (a scalar on the free
         steady-state variables s, or (nw, nw)/(nw,) on all of w), ``forward_weight`` and
-        ``path_weight`` (None: ``target_weight / 20``).
+        ``path_weight`` (None: ``target_weight / 100``).
     model : Model
 
     Returns
@@ -361,7 +363,7 @@ def motion_weights(options, model):
         free[np.flatnonzero(np.abs(np.asarray(model.C)).sum(axis=0))] = 0.0
     steady = _square(options.steady_state_weight, nw, "steady_state_weight", scale=np.diag(free))
     path = options.path_weight
-    path = float(options.target_weight) / 20.0 if path is None else float(path)
+    path = float(options.target_weight) / 100.0 if path is None else float(path)
     return {"rate_weight": rate, "steady_weight": steady, "forward_weight": float(options.forward_weight),
             "path_weight": path}
 
