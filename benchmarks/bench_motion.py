@@ -93,7 +93,7 @@ CASES = {"paper": _paper, "hexagon": _hexagon, "hotspot": _hotspot, "unicycles":
          "pentagon": _pentagon, "drag": _drag}
 
 
-def measure(name, options=None, iterations=None):
+def measure(name, options=None, iterations=None, run=None):
     """One run of case ``name`` with ``options`` over the case's own; its motion figures.
 
     Parameters
@@ -104,12 +104,15 @@ def measure(name, options=None, iterations=None):
         MPC options on top of the case's (e.g. ``BEFORE``).
     iterations : int, optional
         Default: the case's.
+    run : dict, optional
+        ``simulate_mpcc`` keywords on top of the case's (``settle_radius``, ``reference_update``).
 
     Returns
     -------
     dict
     """
     model, x0, region, density, case_options, run_options, K = CASES[name]()
+    run_options = dict(run_options, **(run or {}))
     K = int(iterations or K)
     opts = dict(case_options, **(options or {}))
     t0 = time.perf_counter()
@@ -210,11 +213,12 @@ def main():
     ap.add_argument("--settings", default="before,after")
     ap.add_argument("--options", default="{}", help="JSON options of an extra setting 'custom'")
     ap.add_argument("--iterations", type=int, default=None)
+    ap.add_argument("--run-options", default="{}", help="JSON simulate_mpcc keywords of every run")
     args = ap.parse_args()
     settings = {"before": BEFORE, "after": AFTER, "custom": json.loads(args.options)}
     for name in args.cases.split(","):
         for label in args.settings.split(","):
-            row = measure(name, settings[label], args.iterations)
+            row = measure(name, settings[label], args.iterations, json.loads(args.run_options))
             row["setting"] = label
             print(json.dumps(row), flush=True)
 
