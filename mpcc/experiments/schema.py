@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import functools
 import inspect
 import itertools
 import textwrap
@@ -253,7 +254,10 @@ def _first_sentence(text):
     return text if end < 0 else text[:end + 1]
 
 
+@functools.cache
 def _mpc_keys():
+    # once per process: reading MPCOptions' field docstrings from its source takes about
+    # 30 ms, and every RunSpec.from_dict asks for the [run] table several times
     from ..control.options import MPCOptions
 
     docs = _field_docs(MPCOptions)
