@@ -10,17 +10,8 @@ initial states from it, and runs :func:`mpcc.simulate_mpcc`.  The same dicts
 are what :func:`mpcc.sweep` sends to its workers: plain data, never CasADi
 objects.
 
-Example::
-
-    [region]
-    box = [0, 0, 1, 1]
-    [fleet]
-    model = "Bicycle"
-    robots = 4
-    seed = 0
-    [run]
-    iterations = 100
-    horizon = 20
+``mpcc.experiments.schema.EXAMPLE`` is an example spec (shown by ``python -m mpcc run
+--help`` and on the docs' "Run specs" page).
 """
 
 from __future__ import annotations
@@ -313,7 +304,7 @@ def _check_run(table, run):
     out = {k: _plain(v, f"run.{k}", run) for k, v in table.items()}
     out["iterations"] = _count(table.get("iterations", spec.key("iterations").default), spec,
                                "iterations", run, minimum=0)
-    for key, minimum in (("horizon", 1), ("max_cell_rows", 1), ("max_solver_iterations", 1)):
+    for key, minimum in (("horizon", 1), ("max_cell_rows", 1), ("max_solver_iterations", 1), ("lookahead", 0)):
         if out.get(key) is not None:
             out[key] = _count(out[key], spec, key, run, minimum=minimum)
     if out.get("backend") is not None:
@@ -329,8 +320,8 @@ def _check_run(table, run):
         if out.get(key) is not None:
             out[key] = _number(out[key], f"run.{key}", run, minimum=0, strict=True)
     if out.get("reference_update") is not None and \
-            out["reference_update"] not in ("gate", "centroids"):
-        raise SpecError(f"{_where('run.reference_update', run)}: must be 'gate' or 'centroids', "
+            out["reference_update"] not in ("gate", "centroids", "predicted"):
+        raise SpecError(f"{_where('run.reference_update', run)}: must be 'gate', 'centroids' or 'predicted', "
                         f"got {out['reference_update']!r}")
     if out.get("execution") is not None:
         _execution(out["execution"], run)
