@@ -247,7 +247,11 @@ def test_worker_processes_keep_the_cells_bit_for_bit():
     # issue 20: worker processes get the cells as plain arrays and choose the safe plan there
     model, r = mpcc.Bicycle(), 0.05
     x0 = _fleet(model, 4, r, 12)
-    kw = dict(density=_moving(), iterations=4, horizon=5, progress=False, safety_radius=r, backend="rti")
+    # the current centroids as references: with the predicted ones (the default for a moving Φ) the
+    # rti's exact solve of robot 1 at iterate 2 hangs in fatrop on this seed (docs/theory.md, fatrop can
+    # hang), a timeout that a thread abandons and a worker process is killed for: not bit for bit
+    kw = dict(density=_moving(), iterations=4, horizon=5, progress=False, safety_radius=r, backend="rti",
+              reference_update="centroids")
     serial = mpcc.simulate_mpcc(model, x0, Q, **kw)
     procs = mpcc.simulate_mpcc(model, x0, Q, workers=2, **kw)
     _check_invariants(procs, model.with_region(Q), r)
