@@ -100,6 +100,10 @@ run ends closer to the centroidal configuration.  A quadratic target cost of
 weight 100 is no substitute: its offset keeps the robots short of their
 centroids, the gate stalls and H stays at 0.0446 instead of 1/24.
 
+The motion terms of :class:`mpcc.MPCOptions` keep their defaults (the input-rate cost on the
+speed and the steady-state continuity: H(100) = 1.0004 x 1/24, docs/motion.md); the paper's
+cost (5) exactly is ``setup.mpc_options.replace(**MPCOptions.PAPER)``.
+
 IPOPT (the reference backend, and the rescue of a failed fatrop solve) relaxes
 every simple bound by ``bound_relax_factor`` (1e-8 relative by default); the
 heading bound |theta| <= pi then lets an applied state reach
