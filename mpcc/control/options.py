@@ -148,7 +148,8 @@ class MPCOptions:
     The robots then reverse to steer (docs/motion.md)."""
 
     VEHICLE_MOTION = {"input_rate_weight": None, "steady_state_weight": 0.1, "path_weight": None}
-    """The motion terms of issue 19 (docs/motion.md), written out."""
+    """The motion terms of issue 19 (docs/motion.md): the defaults' two plus the path cost
+    (``path_weight=None``), which is not a default yet (the rti backend misses with it)."""
 
     def __post_init__(self):
         check_count(self.horizon, "horizon", "horizon", 1)
