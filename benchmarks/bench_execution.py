@@ -58,7 +58,10 @@ def timed(M, execution, iterations, backend=None, seed=0):
                              mpc_options=mpcc.MPCOptions(**PAPER_MPC_OPTIONS), callback=callback)
     steps = np.diff(stamps) * 1e3
     own = np.diff(cpu) * 1e3
-    est = own + (np.diff(np.array(workers), axis=0).max(axis=1) * 1e3 if session is not None else 0.0)
+    if session is not None and workers and len(workers[0]):   # worker processes: the busiest one
+        est = own + np.diff(np.array(workers), axis=0).max(axis=1) * 1e3
+    else:
+        est = own
     return float(np.median(steps)), stamps[0] - t0, res, float(np.median(est))
 
 

@@ -315,8 +315,9 @@ def reproduction(repeats=3, iterations=100, perturbed=0):
             for i in range(res.n_robots):
                 if res.fallback[k, i]:
                     continue
-                sol = exact.solve(res.states[k, i], res.references[k, i])  # the same problem, exactly
-                rti_cost = exact.plan_cost(*_plan_z(exact, res, k, i))
+                prev = _recorded_solution(exact, res, k - 1, i)
+                sol = exact.solve(res.states[k, i], res.references[k, i], warm_start=prev)  # the same problem
+                rti_cost = exact.plan_cost(*_plan_z(exact, res, k, i, previous=prev))
                 ratios.append(rti_cost / max(sol.cost, 1e-12))
                 terminal.append(float(np.linalg.norm(res.predictions[k, i, -1, :2]
                                                      - res.artificial_references[k, i])))
@@ -344,8 +345,12 @@ def _perturbed_starts(setup, grid, n, iterations):
             "max_distance_to_grid_max": float(d.max())}
 
 
-def _plan_z(mpc, res, k, i):
-    """(z, p) of the plan the run recorded for robot i at iteration k (for its cost)."""
+def _plan_z(mpc, res, k, i, previous=None):
+    """(z, p) of the plan the run recorded for robot i at iteration k (for its cost).
+
+    ``previous`` (an MPCSolution, e.g. :func:`_recorded_solution` of iteration k - 1) gives the
+    input-rate and steady-state continuity terms their references, as in the run.
+    """
     o = mpc.ocp
     z = np.zeros(o.nlp["x"].numel())
     z[o.idx_x] = res.predictions[k, i]
@@ -356,7 +361,17 @@ def _plan_z(mpc, res, k, i):
     # the plan's last state, where x_N = x_bar(w) holds to first order
     w[rb.size:] = res.predictions[k, i, -1][rb.size:rb.size + o.nw - rb.size]
     z[o.idx_w] = w
-    return z, np.concatenate([res.states[k, i], res.references[k, i]])
+    p = mpc.parameters(res.states[k, i], res.references[k, i], previous=previous)
+    if o.idx_v is not None and o.idx_v.size:       # the previous-input states v_l = u_{l-1}
+        u_prev = p[mpc.parameter_layout["u_prev"]]
+        z[o.idx_v] = np.vstack([u_prev[None, :], res.planned_inputs[k, i]])[:, o.rated]
+    return z, p
+
+
+def _recorded_solution(mpc, res, k, i):
+    """The run's plan of robot i at iteration k as an MPCSolution (a warm start of iteration k + 1)."""
+    z, _ = _plan_z(mpc, res, k, i)
+    return mpc.solution_from(z, res.states[k, i], res.references[k, i], "recorded", 0.0)
 
 
 def jump_guess(mpc, z, step):
