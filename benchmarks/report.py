@@ -18,8 +18,8 @@ START, END = "<!-- bench:start -->", "<!-- bench:end -->"
 def _fmt(value):
     if isinstance(value, bool):
         return "yes" if value else "no"
-    if isinstance(value, float):
-        return f"{value:.3g}"
+    if isinstance(value, float):   # ratios near 1 (H over 1/24, wall ratios) need their digits
+        return f"{value:.6g}" if 0.9 < abs(value) < 1.1 else f"{value:.3g}"
     if isinstance(value, (list, dict)):
         return json.dumps(value)[:40]
     return str(value)
@@ -48,7 +48,7 @@ def table(report):
         base = t.get("baseline")
         base_val = next((t[k] for k in t if k.startswith("baseline_median")), None)
         baseline = "" if base is None else f"{base}" + ("" if base_val is None else f": {_fmt(base_val)}")
-        measured = t.get("measured", t.get("cost_difference", ""))
+        measured = t.get("measured", t.get("value", t.get("cost_difference", "")))
         lines.append(f"| {name} | {_fmt(measured)} | {_fmt(t.get('target', ''))} | {baseline} | "
                      f"{_fmt(t.get('met', ''))} |")
     errors = [k for k, v in report.get("benchmarks", {}).items() if isinstance(v, dict) and "error" in v]
