@@ -34,11 +34,15 @@ from .options import BACKENDS, TARGET_COSTS, TERMINALS, MPCOptions, default_back
 from .warmstart import WarmStarts
 
 __all__ = ["BACKENDS", "ClosedLoop", "MPCSolution", "TARGET_COSTS", "TERMINALS", "TrackingMPC",
-           "available_backends", "closed_loop", "default_norm_epsilon", "resolve_backend"]
+           "arrival_radius", "available_backends", "closed_loop", "default_norm_epsilon", "resolve_backend"]
 
 
 NORM_EPSILON_SCALE = 1e-3
 """Default smoothing of the norm target cost, relative to the size of the position set."""
+
+TARGET_TOLERANCE_SCALE = 1.5
+"""Default dead band of the norm target cost (``MPCOptions.target_tolerance``), in units of
+``norm_epsilon``."""
 
 
 def default_norm_epsilon(model):
@@ -59,6 +63,29 @@ def default_norm_epsilon(model):
     lo, hi = model.position_bounds()
     diag = float(np.linalg.norm(hi - lo))
     return NORM_EPSILON_SCALE * diag if np.isfinite(diag) and diag > 0 else NORM_EPSILON_SCALE
+
+
+def arrival_radius(model, options=None):
+    """How far short of its reference a :class:`TrackingMPC` may park: ``tau + 2 eps``.
+
+    With the target cost's dead band ``tau = target_tolerance`` (``eps =
+    norm_epsilon``, both filled in for ``model`` as the controller does) the robot
+    stops where the artificial reference enters the band, ``tau`` plus O(eps) away;
+    ``simulate_mpcc`` uses the largest of its robots' radii as the default
+    ``settle_radius`` of the gate.  0 without a dead band.
+
+    Parameters
+    ----------
+    model : Model
+        The robot's model with the region among its constraints (``model.with_region``).
+    options : MPCOptions or dict, optional
+
+    Returns
+    -------
+    float
+    """
+    o = _filled_options(model, MPCOptions.coerce(options))
+    return o.target_tolerance + 2.0 * o.norm_epsilon if o.target_tolerance > 0 else 0.0
 
 
 @dataclass
@@ -208,7 +235,7 @@ class TrackingMPC:
         o = self.options
         self.ocp = build_stage_ocp(model, o.horizon, o.Q, o.R, o.target_weight, o.target_cost,
                                    o.terminal, o.ingredients, o.norm_epsilon, cell_rows=self.cell_rows,
-                                   **motion_weights(o, model))
+                                   target_tolerance=o.target_tolerance, **motion_weights(o, model))
         self.warm_starts = WarmStarts(self.ocp, model, self.terminal_gain)
         self._cost_fn = ca.Function("J", [self.ocp.nlp["x"], self.ocp.nlp["p"]], [self.ocp.nlp["f"]])
         self._steady_eval = Buffered(self.ocp.xbar)
@@ -597,7 +624,8 @@ def resolve_backend(backend):
 
 
 def _filled_options(model, options):
-    """``options`` with the model-dependent defaults filled in (Q, R, norm_epsilon), checked."""
+    """``options`` with the model-dependent defaults filled in (Q, R, norm_epsilon,
+    target_tolerance), checked."""
     nx, nu = model.nx, model.nu
     Q = options.Q
     if Q is None:
@@ -616,7 +644,10 @@ def _filled_options(model, options):
         check_weight(P, nx, "ingredients.P", definite=True, diagonal=False)
         if not (np.isfinite(float(ingredients.alpha)) and float(ingredients.alpha) > 0):
             raise ValueError(f"ingredients.alpha must be positive, got {ingredients.alpha!r}")
-    return options.replace(Q=Q, R=R, norm_epsilon=float(eps))
+    tau = options.target_tolerance
+    if tau is None:
+        tau = TARGET_TOLERANCE_SCALE * eps if options.target_cost == "norm" else 0.0
+    return options.replace(Q=Q, R=R, norm_epsilon=float(eps), target_tolerance=float(tau))
 
 
 @dataclass

@@ -302,11 +302,40 @@ def _terminal_rows(pb, xk, wk, ix, iw, dx):
     return [], 0
 
 
-def _target_cost(d, target_weight, target_cost, norm_epsilon):
-    """l_t(r_bar - r) of (5)."""
+def _target_cost(d, target_weight, target_cost, norm_epsilon, tolerance=0.0):
+    """l_t(r_bar - r) of (5), with the dead band ``tolerance`` (``MPCOptions.target_tolerance``)."""
+    if not tolerance:
+        if target_cost == "quadratic":
+            return target_weight * ca.sumsqr(d)
+        return target_weight * (ca.sqrt(ca.sumsqr(d) + norm_epsilon ** 2) - norm_epsilon)
+    return target_weight * target_profile(ca.sumsqr(d), target_cost, norm_epsilon, tolerance)
+
+
+def target_profile(t, target_cost, norm_epsilon, tolerance):
+    """The target cost with a dead band as a function of ``t = |r_bar - r|^2`` (weight 1).
+
+    ``z = max(sqrt(t + eps^2) - eps - tau, 0)``; ``"norm"``: ``z^3 / (z^2 + eps^2)``,
+    ``"quadratic"``: ``z^2``.  Zero for ``|r_bar - r| <= tau``, twice continuously
+    differentiable for the norm (the solvers' Hessians do not jump at the band), and
+    ``|r_bar - r| - tau`` up to O(eps) beyond.
+
+    Parameters
+    ----------
+    t : casadi.SX or float
+        The squared distance.
+    target_cost : {"norm", "quadratic"}
+    norm_epsilon, tolerance : float
+        eps > 0 and tau >= 0.
+
+    Returns
+    -------
+    casadi.SX or float
+    """
+    eps = norm_epsilon
+    z = ca.fmax(ca.sqrt(t + eps ** 2) - eps - tolerance, 0)
     if target_cost == "quadratic":
-        return target_weight * ca.sumsqr(d)
-    return target_weight * (ca.sqrt(ca.sumsqr(d) + norm_epsilon ** 2) - norm_epsilon)
+        return z ** 2
+    return z ** 3 / (z ** 2 + eps ** 2)
 
 
 def _check_bounds(lbx, ubx, idx_w0, terminal):
@@ -386,7 +415,8 @@ def _square(value, n, name, scale):
 
 def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
                     ingredients=None, norm_epsilon=1e-5, margin=1e-7, cell_rows=0,
-                    rate_weight=None, steady_weight=None, forward_weight=0.0, path_weight=0.0):
+                    rate_weight=None, steady_weight=None, forward_weight=0.0, path_weight=0.0,
+                    target_tolerance=0.0):
     """Transcribe problem (4)-(5) for ``model``; see the module docstring.
 
     Every constraint is imposed with a back-off ``margin``: interior-point solvers
@@ -454,7 +484,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
         start = B.rows() if k > 0 else 0
         if k == 0:
             pending = _steady_rows(pb, wk, iw, xb, ub)
-            cost += _target_cost(rb - rp, target_weight, target_cost, norm_epsilon)
+            cost += _target_cost(rb - rp, target_weight, target_cost, norm_epsilon, target_tolerance)
         elif k < N or terminal == "none":
             pending = _state_rows(pb, k, xk, ix)
         else:

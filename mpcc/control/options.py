@@ -82,6 +82,18 @@ class MPCOptions:
     the cost's curvature at its kink is w_t / eps, and a tiny eps stalls the solvers where
     the optimum sits on the kink (measurements: ``docs/backend_notes.md``).  The price is an
     offset of r_bar from the reference of order eps, which vanishes as the robot arrives."""
+    target_tolerance: object = 0.0
+    """Dead band tau >= 0 of the target cost, in position units: an artificial reference
+    r_bar within tau of the reference costs nothing, ``w_t (sqrt(max(s - tau, 0)^2 + eps^2) -
+    eps)`` with ``s = sqrt(|r_bar - r|^2 + eps^2) - eps`` the smoothed distance (for
+    ``"quadratic"``: ``w_t max(s - tau, 0)^2``).  A robot that has arrived within tau stays
+    at rest instead of re-parking for every millimetre its reference moves (a wheeled robot
+    pays a manoeuvre of path ~ sqrt(turning radius x offset) for a lateral offset), so the
+    fleet ends within about tau of a centroidal configuration (``simulate_mpcc``'s
+    default ``settle_radius`` lets the gate move on once every robot has arrived).  None:
+    ``mpcc.control.mpc.TARGET_TOLERANCE_SCALE`` (1.5) x ``norm_epsilon`` for the norm
+    cost, 0 for the quadratic one (part of ``MPCOptions.VEHICLE_MOTION``); 0 (default)
+    switches it off."""
     terminal: str = "steady-state"
     """``"steady-state"``: x_N = x_bar on the steady-state manifold, law u = u_bar;
     ``"ellipsoid"``: the Lemma-4 set (x_N - x_bar)'P(x_N - x_bar) <= alpha with cost
@@ -142,14 +154,17 @@ class MPCOptions:
     runs (measurements: ``docs/backend_notes.md``).  ``True`` without a C compiler raises
     ``ValueError`` when the controller is built."""
 
-    PAPER = {"input_rate_weight": 0.0, "steady_state_weight": 0.0, "path_weight": 0.0}
+    PAPER = {"input_rate_weight": 0.0, "steady_state_weight": 0.0, "path_weight": 0.0, "target_tolerance": 0.0}
     """The motion terms off: the cost (5) of the paper exactly, the problem of mpcc before
     issue 19 (``MPCOptions(**MPCOptions.PAPER)`` or ``options.replace(**MPCOptions.PAPER)``).
     The robots then reverse to steer (docs/motion.md)."""
 
-    VEHICLE_MOTION = {"input_rate_weight": None, "steady_state_weight": 0.1, "path_weight": None}
-    """The motion terms of issue 19 (docs/motion.md): the defaults' two plus the path cost
-    (``path_weight=None``), which is not a default yet (the rti backend misses with it)."""
+    VEHICLE_MOTION = {"input_rate_weight": None, "steady_state_weight": 0.1, "path_weight": None,
+                      "target_tolerance": None}
+    """The motion terms of issue 19 (docs/motion.md, docs/motion_path.md): the defaults' two
+    plus the path cost (``path_weight=None``) and the target cost's dead band
+    (``target_tolerance=None``), which are not defaults (a robot may park, and the fleet
+    ends up to the dead band away from a centroidal configuration)."""
 
     def __post_init__(self):
         check_count(self.horizon, "horizon", "horizon", 1)
@@ -169,6 +184,8 @@ class MPCOptions:
             if not np.all(np.isfinite(w)) or (w.ndim == 0 and w < 0):
                 raise ValueError(f"{name} must be a finite weight >= 0 (a scalar, diagonal or matrix), "
                                  f"got {getattr(self, name)!r}")
+        if self.target_tolerance is not None:
+            check_real(self.target_tolerance, "target_tolerance", minimum=0.0)
         if self.norm_epsilon is not None:
             check_real(self.norm_epsilon, "norm_epsilon", minimum=0.0, strict=True)
         if self.max_solver_iterations is not None:

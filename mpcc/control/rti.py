@@ -28,6 +28,7 @@ import casadi as ca
 import numpy as np
 
 from .._casadi import Buffered
+from .ocp import target_profile
 from .rti_layout import QPLayout
 from .rti_settings import RTISettings, rti_settings
 
@@ -299,28 +300,34 @@ class RealTimeIteration:
     def _gauss_newton_cost(self, f, z, p):
         """The cost whose Hessian the QP uses.
 
-        The stage costs are quadratic; the norm target cost
-        ``w_t (sqrt(|d|^2 + eps^2) - eps)`` has almost no curvature along d away
-        from its kink, so its exact Hessian lets a QP step run off along d.  It is
-        replaced by its quadratic majoriser at the linearisation point d_k,
-        ``w_t |d|^2 / (2 s_k)`` with ``s_k = sqrt(|d_k|^2 + eps^2)`` (the IRLS
-        bound), whose curvature ``w_t / s_k`` is isotropic: the step then
-        decreases the cost, not only its model.
+        The stage costs are quadratic; the norm target cost ``w_t phi(|d|^2)`` (with
+        ``phi(t) = sqrt(t + eps^2) - eps``, or its dead-band form for
+        ``target_tolerance``) has almost no curvature along d away from its kink, so its
+        exact Hessian lets a QP step run off along d.  It is replaced by the quadratic
+        ``w_t phi'(t_k) |d|^2`` at the linearisation point d_k (``t_k = |d_k|^2``; for
+        the plain norm ``w_t |d|^2 / (2 s_k)``, ``s_k = sqrt(t_k + eps^2)``, the IRLS
+        majoriser), which has the cost's gradient there and an isotropic curvature
+        ``2 w_t phi'(t_k)``: the step then decreases the cost, not only its model.
         """
         mpc = self.mpc
         if mpc.target_cost != "norm" or mpc.target_weight == 0:
             return f
-        o, m = mpc.ocp, mpc.model
+        o = mpc.ocp
         w0 = z[o.idx_w[0].tolist()]
         rb = o.xbar(w0)[2]
         r = p[mpc.parameter_layout["reference"]]
         d = rb - r
-        eps = mpc.norm_epsilon
-        exact = mpc.target_weight * (ca.sqrt(ca.sumsqr(d) + eps ** 2) - eps)
-        # s_k enters as a constant of the Hessian (evaluated at the linearisation point)
-        zk = ca.SX.sym("zk", z.numel())
-        sk = ca.sqrt(ca.sumsqr(o.xbar(zk[o.idx_w[0].tolist()])[2] - r) + eps ** 2)
-        major = mpc.target_weight * ca.sumsqr(d) / (2 * sk)
+        eps, tau = mpc.norm_epsilon, mpc.options.target_tolerance
+        zk = ca.SX.sym("zk", z.numel())     # the linearisation point: a constant of the Hessian
+        tk = ca.sumsqr(o.xbar(zk[o.idx_w[0].tolist()])[2] - r)
+        if not tau:
+            exact = mpc.target_weight * (ca.sqrt(ca.sumsqr(d) + eps ** 2) - eps)
+            major = mpc.target_weight * ca.sumsqr(d) / (2 * ca.sqrt(tk + eps ** 2))
+        else:
+            t = ca.SX.sym("t")
+            slope = ca.Function("slope", [t], [ca.jacobian(target_profile(t, "norm", eps, tau), t)])
+            exact = mpc.target_weight * target_profile(ca.sumsqr(d), "norm", eps, tau)
+            major = mpc.target_weight * slope(tk) * ca.sumsqr(d)
         gn = f - exact + major
         return ca.substitute(gn, zk, z)
 

@@ -84,8 +84,9 @@ def check_proposition1(T, positions=None, region=None, density=None, iterations=
     ``tol``.  The slack ``s`` is ``gate_slack`` (default: the gate tolerance the run
     used, ``result.metadata["gate_tol"]``, at least 1e-12 D); a robot within the
     run's ``settle_radius`` of its reference (``result.metadata``, 0 for the paper's
-    gate) satisfies (1) by definition, which is the documented relaxation of that
-    gate.  The last instant has no successor and is not checked.  The centroids
+    gate) satisfies (1) by definition, and (2) holds when every robot ends within
+    it (the arrival update of that gate), which is the documented relaxation of
+    that gate.  The last instant has no successor and is not checked.  The centroids
     are the run's own (``result.centroids``), recomputed and compared when
     ``density`` is given (or the run was uniform).
 
@@ -217,7 +218,8 @@ def _check_fleet_result(result, density, tol, gate_slack):
         d_p.append(dp)
         bad1 = (dt > dp + gate_slack) & (dt > settle)
         violations += [(m, int(i), 1) for i in np.flatnonzero(bad1)]
-        if not np.all(dp <= slack) and not np.any(dt < dp - gate_slack):
+        arrived = settle > 0 and np.all(dt <= settle)   # the settle rule's update
+        if not np.all(dp <= slack) and not np.any(dt < dp - gate_slack) and not arrived:
             violations.append((m, -1, 2))
     A, bvec = region.halfspaces()
     inside = bool(np.all((P[instants] @ A.T - bvec).max(axis=2) <= max(slack, 1e-9 * D)))

@@ -142,9 +142,10 @@ _RUN_OWN = (
         "``\"predicted\"`` (default for a moving one: the centroids ``lookahead`` steps ahead)."),
     Key("lookahead", "int >= 0", None,
         "Steps of the prediction of ``reference_update = \"predicted\"`` (default 5)."),
-    Key("settle_radius", "float >= 0", 0.0,
+    Key("settle_radius", "float >= 0", None,
         "Relaxation of the gate: a robot within this distance of its reference never blocks "
-        "an update (0: the paper's gate)."),
+        "an update, and once every robot is within it the references move on (default: the "
+        "controllers' arrival radius, target_tolerance + 2 norm_epsilon; 0: the paper's gate)."),
     Key("max_cell_rows", "int >= 1", None,
         "Half-planes per buffered cell the MPC is built for (with ``safety_radius``).",
         maximum=LIMITS["robots"]),

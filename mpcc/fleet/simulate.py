@@ -167,7 +167,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
                   record_predictions=True, optimal_cost=None, execution=None, parallel=None, workers=None,
                   time_limit=None, progress=True, checkpoint=None, checkpoint_every=10, seed=None,
                   controller_factory=None, safety_radius=0.0, dt=None, reference_update=None,
-                  max_cell_rows=None, tol=None, settle_radius=0.0, learning=None, lookahead=None, **options):
+                  max_cell_rows=None, tol=None, settle_radius=None, learning=None, lookahead=None, **options):
     """Run Algorithm 1 (model predictive coverage control) for a fleet.
 
     Parameters
@@ -289,14 +289,19 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         with ``max_i ||p_i - c_i(p)|| <= tol * D`` (D the region's diameter;
         relative, as in :func:`mpcc.lloyd` and :func:`mpcc.check_proposition1`),
         ``stop_reason "tol"``.  None runs all iterations.
-    settle_radius : float
+    settle_radius : float or None
         Documented relaxation of the gate (Algorithm 1, line 8), in position
         units: a robot within ``settle_radius`` of its reference never blocks an
-        update (a strict decrease still needs a genuine decrease), so robots
-        that oscillate by a few cm around their references while parking do not
-        stall the fleet.  Condition (1) of Proposition 1 then holds up to
-        ``settle_radius`` (:func:`mpcc.check_proposition1` reads it from the
-        result's metadata).  0 (default) is the paper's gate.
+        update (a strict decrease still needs a genuine decrease), and once every
+        robot is within it the references move on (the robots have arrived: with
+        the target cost's dead band ``MPCOptions.target_tolerance`` they park up
+        to that far from their references and would otherwise hold stale
+        references forever).  Conditions (1) and (2) of Proposition 1 then hold up
+        to ``settle_radius`` (:func:`mpcc.check_proposition1` reads it from the
+        result's metadata).  None (default): the largest
+        :func:`mpcc.control.mpc.arrival_radius` of the fleet's controllers
+        (``target_tolerance + 2 norm_epsilon``; 0 without a dead band, the paper's
+        gate); 0: the paper's gate.
     learning : ActiveLearning, optional
         Learn Φ while covering it (:mod:`mpcc.fleet.learning`): every robot
         measures the true density at every iterate, the server refits a
@@ -485,12 +490,21 @@ def _run_options(setup, density, *, tol, settle_radius, safety_radius, max_cell_
     n_workers = count if mode == "processes" else None
     return _RunOptions(
         stop_tol=None if tol is None else check_tol(tol, "tol"),
-        settle=check_tol(settle_radius, "settle_radius"), safety_radius=safety_radius, cell_rows=cell_rows,
+        settle=_settle_radius(settle_radius, setup), safety_radius=safety_radius, cell_rows=cell_rows,
         dt=dt, reference_update=reference_update, moving=_is_time_varying(density), lookahead=lookahead,
         n_workers=n_workers,
         mode=mode, time_limit=time_limit, session=execution if hasattr(execution, "pool") else None,
         groups=[g.tolist() for g in np.array_split(np.arange(M), count if mode == "threads" else 1)],
         checkpoint_every=checkpoint_every)
+
+
+def _settle_radius(settle_radius, setup):
+    """``settle_radius``, None: the largest :func:`mpcc.control.mpc.arrival_radius` of the fleet."""
+    if settle_radius is not None:
+        return check_tol(settle_radius, "settle_radius")
+    from ..control.mpc import arrival_radius
+
+    return max(arrival_radius(m, o) for m, o in zip(setup.robot_models, setup.options))
 
 
 def _metadata(setup, run, density, seed, optimal_cost):
@@ -576,9 +590,12 @@ class _References:
             r = self.predictor(k + 1, p)
             return True, r, np.linalg.norm(p - r, axis=1)
         dist = np.linalg.norm(p - r, axis=1)
-        if self.settle > 0:  # the documented relaxation: a settled robot never blocks
+        # the documented relaxation: a settled robot never blocks, and once every robot has
+        # settled (arrived within its target cost's dead band) the references move on
+        arrived = self.settle > 0 and bool(np.all(dist <= self.settle))
+        if self.settle > 0:
             dist = np.where(dist <= self.settle, np.minimum(dist, e), dist)
-        every = self.rule == "centroids" and (self.learner is None or not self.learner.gate())
+        every = arrived or (self.rule == "centroids" and (self.learner is None or not self.learner.gate()))
         updated = every or reference_gate(dist, e, tol=self.gate_tol)   # line 8
         if updated:                                              # line 9
             r = c.copy() if self.learner is None else self.learner.targets(k + 1, p, c)
