@@ -73,8 +73,6 @@ def test_defaults_paper_and_validation():
     assert mpcc.TrackingMPC(model, mpcc.MPCOptions()).options.target_tolerance == 0.0
     built = mpcc.TrackingMPC(model, mpcc.MPCOptions(target_tolerance=None))
     assert built.options.target_tolerance == pytest.approx(TARGET_TOLERANCE_SCALE * eps)
-    vehicle = mpcc.TrackingMPC(model, mpcc.MPCOptions(**mpcc.MPCOptions.VEHICLE_MOTION))
-    assert vehicle.options.target_tolerance == built.options.target_tolerance
     assert mpcc.TrackingMPC(model, mpcc.MPCOptions(**mpcc.MPCOptions.PAPER)).options.target_tolerance == 0.0
     assert mpcc.TrackingMPC(model, mpcc.MPCOptions(target_cost="quadratic", target_tolerance=None)
                             ).options.target_tolerance == 0.0

@@ -40,7 +40,7 @@ __all__ = ["BACKENDS", "ClosedLoop", "MPCSolution", "TARGET_COSTS", "TERMINALS",
 NORM_EPSILON_SCALE = 1e-3
 """Default smoothing of the norm target cost, relative to the size of the position set."""
 
-TARGET_TOLERANCE_SCALE = 1.5
+TARGET_TOLERANCE_SCALE = 1.0
 """Default dead band of the norm target cost (``MPCOptions.target_tolerance``), in units of
 ``norm_epsilon``."""
 

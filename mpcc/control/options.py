@@ -84,16 +84,16 @@ class MPCOptions:
     offset of r_bar from the reference of order eps, which vanishes as the robot arrives."""
     target_tolerance: object = 0.0
     """Dead band tau >= 0 of the target cost, in position units: an artificial reference
-    r_bar within tau of the reference costs nothing, ``w_t (sqrt(max(s - tau, 0)^2 + eps^2) -
-    eps)`` with ``s = sqrt(|r_bar - r|^2 + eps^2) - eps`` the smoothed distance (for
-    ``"quadratic"``: ``w_t max(s - tau, 0)^2``).  A robot that has arrived within tau stays
-    at rest instead of re-parking for every millimetre its reference moves (a wheeled robot
-    pays a manoeuvre of path ~ sqrt(turning radius x offset) for a lateral offset), so the
-    fleet ends within about tau of a centroidal configuration (``simulate_mpcc``'s
+    r_bar within tau of the reference costs nothing, ``w_t z^3 / (z^2 + eps^2)`` with
+    ``z = max(s - tau, 0)`` and ``s = sqrt(|r_bar - r|^2 + eps^2) - eps`` the smoothed
+    distance (twice continuously differentiable; ``"quadratic"``: ``w_t z^2``).  A robot
+    that has arrived within tau stays at rest instead of re-parking for every millimetre
+    its reference moves (a wheeled robot pays a manoeuvre of path ~ sqrt(turning radius x
+    offset) for a lateral offset), so the fleet ends within about tau of a centroidal configuration (``simulate_mpcc``'s
     default ``settle_radius`` lets the gate move on once every robot has arrived).  None:
-    ``mpcc.control.mpc.TARGET_TOLERANCE_SCALE`` (1.5) x ``norm_epsilon`` for the norm
-    cost, 0 for the quadratic one (part of ``MPCOptions.VEHICLE_MOTION``); 0 (default)
-    switches it off."""
+    ``mpcc.control.mpc.TARGET_TOLERANCE_SCALE`` (1) x ``norm_epsilon`` for the norm
+    cost, 0 for the quadratic one; 0 (default) switches it off (measurements:
+    docs/motion_path.md)."""
     terminal: str = "steady-state"
     """``"steady-state"``: x_N = x_bar on the steady-state manifold, law u = u_bar;
     ``"ellipsoid"``: the Lemma-4 set (x_N - x_bar)'P(x_N - x_bar) <= alpha with cost
@@ -159,12 +159,9 @@ class MPCOptions:
     issue 19 (``MPCOptions(**MPCOptions.PAPER)`` or ``options.replace(**MPCOptions.PAPER)``).
     The robots then reverse to steer (docs/motion.md)."""
 
-    VEHICLE_MOTION = {"input_rate_weight": None, "steady_state_weight": 0.1, "path_weight": None,
-                      "target_tolerance": None}
-    """The motion terms of issue 19 (docs/motion.md, docs/motion_path.md): the defaults' two
-    plus the path cost (``path_weight=None``) and the target cost's dead band
-    (``target_tolerance=None``), which are not defaults (a robot may park, and the fleet
-    ends up to the dead band away from a centroidal configuration)."""
+    VEHICLE_MOTION = {"input_rate_weight": None, "steady_state_weight": 0.1, "path_weight": None}
+    """The motion terms of issue 19 (docs/motion.md): the defaults' two plus the path cost
+    (``path_weight=None``), which is not a default yet (the rti backend misses with it)."""
 
     def __post_init__(self):
         check_count(self.horizon, "horizon", "horizon", 1)
