@@ -18,7 +18,7 @@ def bicycle():
 def test_padded_cell_is_the_problem_without_cell(bicycle):
     plain = mpcc.TrackingMPC(bicycle, horizon=8)
     padded = mpcc.TrackingMPC(bicycle, horizon=8, cell_rows=3)
-    assert padded.ocp.nlp["p"].numel() == 4 + 2 + 2 + 4 + 3 * 3   # x0, r, u_prev, w_prev, cell
+    assert padded.ocp.nlp["p"].numel() == 4 + 2 + 2 + 4 + 1 + 3 * 3   # x0, r, u_prev, w_prev, applied, cell
     x = np.array([0.2, 0.3, 0.4, 0.0])
     a, b = plain.solve(x, [0.7, 0.6]), padded.solve(x, [0.7, 0.6])
     assert a.success and b.success

@@ -265,15 +265,17 @@ class TrackingMPC:
         """dict of str -> slice: where each datum sits in the NLP parameter vector.
 
         ``"x0"`` (nx), ``"reference"`` (p), ``"u_prev"`` (nu, the input applied at the
-        previous step) and ``"w_prev"`` (nw, the previous artificial steady state), and,
+        previous step), ``"w_prev"`` (nw, the previous artificial steady state) and
+        ``"u_prev_applied"`` (1: 1.0 when ``u_prev`` was applied, the input-rate cost's
+        first term on; 0.0 for the first solve of a run, that term off), and,
         with ``cell_rows > 0``, ``"cell_A"`` (2 cell_rows, row-major) and ``"cell_b"``
         (cell_rows); see :meth:`parameters`.
         """
         nx, n_pos, n, nu, nw = self.model.nx, self.model.n_pos, self.cell_rows, self.model.nu, self.ocp.nw
         at = nx + n_pos
         layout = {"x0": slice(0, nx), "reference": slice(nx, at), "u_prev": slice(at, at + nu),
-                  "w_prev": slice(at + nu, at + nu + nw)}
-        at += nu + nw
+                  "w_prev": slice(at + nu, at + nu + nw), "u_prev_applied": slice(at + nu + nw, at + nu + nw + 1)}
+        at += nu + nw + 1
         if n:
             layout["cell_A"] = slice(at, at + 2 * n)
             layout["cell_b"] = slice(at + 2 * n, at + 3 * n)
@@ -297,8 +299,10 @@ class TrackingMPC:
         previous : MPCSolution, optional
             The previous solution (the warm start): its ``u0`` is the input applied at
             the previous step and its ``w`` the previous artificial steady state, the
-            references of the input-rate and steady-state continuity costs.  None: the
-            robot at rest, ``u_bar`` and ``w`` of the steady state at ``x0``.
+            references of the input-rate and steady-state continuity costs.  None (the
+            first solve of a run): ``w`` of the steady state at ``x0``, and no input
+            applied yet, so the input-rate cost has no term for ``u_0`` (``u_prev`` is
+            that steady state's ``u_bar``, ``"u_prev_applied"`` 0).
 
         Returns
         -------
@@ -310,7 +314,8 @@ class TrackingMPC:
         else:
             u_prev = np.asarray(previous.u0, dtype=float).ravel()
             w_prev = np.asarray(previous.w, dtype=float).ravel()
-        return np.concatenate([x0, reference, u_prev, w_prev, self.cell_parameters(cell)])
+        applied = [0.0 if previous is None else 1.0]
+        return np.concatenate([x0, reference, u_prev, w_prev, applied, self.cell_parameters(cell)])
 
     def cell_parameters(self, cell):
         """vec(A) row-major and b of the cell, padded to ``cell_rows`` rows (``0 q <= 1``).

@@ -28,7 +28,8 @@ documented in :class:`mpcc.MPCOptions`).  Two motion terms are added by default 
 ``docs/motion.md``; ``MPCOptions.PAPER`` switches both off), the input-rate cost
 ``sum_{l=0}^{N} |u_l - u_{l-1}|_Rd^2`` (u_{-1} = u_prev, u_N = u_bar) and the steady-state
 continuity ``|w - w_prev|_S^2``, with the input applied at the previous step and the
-previous artificial steady state as parameters.
+previous artificial steady state as parameters; the l = 0 rate term is weighted by the
+parameter ``applied`` (0 in the first solve of a run, when no input has been applied).
 """
 
 from __future__ import annotations
@@ -234,10 +235,15 @@ class _Problem:
     rated: np.ndarray = None
 
 
-def _stage_cost(pb, k, xk, uk, vk, wk, xb, ub, w_prev):
-    """Stage k < N of (5) plus the motion terms: rate, steady-state continuity (k = 0), reverse, path."""
+def _stage_cost(pb, k, xk, uk, vk, wk, xb, ub, w_prev, applied=1):
+    """Stage k < N of (5) plus the motion terms: rate, steady-state continuity (k = 0), reverse, path.
+
+    ``applied`` (a scalar or symbol, 0 or 1) multiplies stage 0's rate term ``|u_0 - u_prev|``:
+    0 when no input has been applied yet (the first solve of a run).
+    """
     dx, du = xk - xb, uk - ub
-    cost = ca.bilin(ca.DM(pb.Q), dx, dx) + ca.bilin(ca.DM(pb.R), du, du) + _rate_cost(pb, uk, vk)
+    rate = _rate_cost(pb, uk, vk)
+    cost = ca.bilin(ca.DM(pb.Q), dx, dx) + ca.bilin(ca.DM(pb.R), du, du) + (applied * rate if k == 0 else rate)
     if k == 0 and pb.steady_weight is not None:
         cost += ca.bilin(ca.DM(pb.steady_weight), wk - w_prev, wk - w_prev)
     if pb.forward_weight:
@@ -394,12 +400,14 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     applied trajectory (recomputed exactly with ``model.step``) inside the true
     constraints instead of on the wrong side of them by round-off.
 
-    The parameters are ``p = [x0, r, u_prev, w_prev, (vec(A) row-major, b)]``:
-    ``u_prev`` (nu,) the input applied at the previous step and ``w_prev`` (nw,) the
-    previous solve's steady-state variables.  With ``rate_weight`` ((nu, nu) or None) every
+    The parameters are ``p = [x0, r, u_prev, w_prev, applied, (vec(A) row-major, b)]``:
+    ``u_prev`` (nu,) the input applied at the previous step, ``w_prev`` (nw,) the
+    previous solve's steady-state variables and ``applied`` (a scalar, 1 or 0) whether
+    ``u_prev`` is an input actually applied.  With ``rate_weight`` ((nu, nu) or None) every
     stage carries a state ``v_l = u_{l-1}`` (``v_0 = u_prev``) and the cost
     ``sum_{l=0}^{N} |u_l - v_l|_Rd^2`` with ``u_N = u_bar`` (stage-wise, so fatrop's
-    structure detection still applies); ``steady_weight`` ((nw, nw) or None) adds
+    structure detection still applies), its l = 0 term times ``applied`` (the first solve
+    of a run has no applied input to be smooth against); ``steady_weight`` ((nw, nw) or None) adds
     ``|w - w_prev|_S^2``; ``forward_weight`` adds ``w_f min(u_l[0], 0)^2`` per stage;
     ``path_weight`` adds ``w_p (sqrt(|C (x_{l+1} - x_l)|^2 + eps^2) - eps)`` per stage (the
     distance driven, smoothed with ``eps = norm_epsilon``; written with the dynamics).
@@ -413,6 +421,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     N, nx, nu = horizon, model.nx, model.nu
     B = _Builder()
     x0p, rp, up = ca.SX.sym("x0", nx), ca.SX.sym("r", model.n_pos), ca.SX.sym("u_prev", nu)
+    applied = ca.SX.sym("u_prev_applied")
     wsym, xb_e, ub_e, rb_e, ss_res = _steady_map(model)
     nw = wsym.numel()
     wp = ca.SX.sym("w_prev", nw)
@@ -465,7 +474,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
             if model.A_u.shape[0]:                              # (4e), input part
                 pending.append(lambda uk=uk, iu=iu, k=k: B.upper(
                     model.A_u @ uk, pb.bu, [uk], [iu], f"input constraint at stage {k}"))
-            cost += _stage_cost(pb, k, xk, uk, vk, wk, xb, ub, wp)
+            cost += _stage_cost(pb, k, xk, uk, vk, wk, xb, ub, wp, applied)
         else:                                                   # (4f)
             rows, terminal_cost = _terminal_rows(pb, xk, wk, ix, iw, xk - xb)
             pending += rows
@@ -477,7 +486,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
 
     lbx, ubx = np.concatenate(B.lbx), np.concatenate(B.ubx)
     _check_bounds(lbx, ubx, idx_w[0], terminal)
-    params = [x0p, rp, up, wp] + ([ca.vec(cell_A.T), cell_b] if cell_rows else [])
+    params = [x0p, rp, up, wp, applied] + ([ca.vec(cell_A.T), cell_b] if cell_rows else [])
     nlp = {"x": ca.vertcat(*B.z), "p": ca.vertcat(*params), "f": cost,
            "g": ca.vertcat(*B.g) if B.g else ca.SX(0, 1)}
     return StageOCP(nlp=nlp, lbx=lbx, ubx=ubx,
