@@ -9,9 +9,14 @@ The hotspot case of ``bench_motion.py`` (6 bicycles, a hotspot crossing the unit
   (where the excess comes from), and the mean distance of the robots to their current centroids
   over iterations 20-60 (the lag), for the gate, "centroids" and "predicted", with and without
   the motion terms;
-* ``--part cases``: other seeds of the start, the circling hotspot, both rules.
+* ``--part cases``: other seeds of the start, the circling hotspot, both rules;
+* ``--part start``: the four starts with the defaults (``VEHICLE_MOTION`` without its path cost),
+  the predicted references.
 
-``python benchmarks/bench_moving.py --part lookahead|windows|cases`` prints one JSON line per run;
+Every run also gives H(k) over Lloyd's for k = 1..8 and the fleet's mean speed over v_max in
+steps 0..5 (the start from rest).
+
+``python benchmarks/bench_moving.py --part lookahead|windows|cases|start`` prints one JSON line per run;
 ``run(quick)`` is what ``python -m mpcc bench`` calls.
 """
 
@@ -53,6 +58,7 @@ def measure(rule="predicted", lookahead=None, horizon=10, kind="crossing", seed=
     base = tracking_lloyd(x0[:, :2], SQUARE, phi, iterations, 0.1, max_step=0.1)
     m = res.motion_summary(phi)
     lag = np.linalg.norm(res.positions - res.centroids, axis=2)
+    speed = np.linalg.norm(np.diff(res.positions[:7], axis=0), axis=2).mean(axis=1) / 0.1
     base_lag = np.linalg.norm(base.positions[20:] - np.array(
         [mpcc.centroids(p, SQUARE, phi.at(0.1 * (20 + k))) for k, p in enumerate(base.positions[20:])]), axis=2)
     return {"rule": rule, "lookahead": res.metadata["lookahead"], "horizon": horizon, "kind": kind, "seed": seed,
@@ -60,6 +66,8 @@ def measure(rule="predicted", lookahead=None, horizon=10, kind="crossing", seed=
             "time_averaged_H_over_lloyd": round(m["mean_cost_ratio_to_baseline"], 4),
             "windows": {f"{a}-{b - 1}": round(float(res.costs[a:b].mean() / base.costs[a:b].mean()), 3)
                         for a, b in WINDOWS},
+            "H_over_lloyd_1_8": [round(float(a / b), 3) for a, b in zip(res.costs[1:9], base.costs[1:9])],
+            "mean_speed_0_5": [round(float(v), 3) for v in speed],
             "lag_20_60": round(float(lag[20:].mean()), 4), "lloyd_lag_20_60": round(float(base_lag.mean()), 4),
             "failures": int((~res.success).sum()), "wall_s": round(wall, 2)}
 
@@ -69,7 +77,7 @@ def runs(part):
 
     Parameters
     ----------
-    part : {"lookahead", "windows", "cases"}
+    part : {"lookahead", "windows", "cases", "start"}
 
     Returns
     -------
@@ -81,6 +89,9 @@ def runs(part):
     if part == "windows":
         return [dict(rule=rule, options=options) for options in ({}, OFF)
                 for rule in ("gate", "centroids", "predicted")]
+    if part == "start":
+        return [dict(kind=kind, seed=seed, options={"path_weight": 0.0})
+                for kind, seed in (("crossing", 0), ("crossing", 1), ("crossing", 2), ("circling", 0))]
     return [dict(rule=rule, kind=kind, seed=seed) for kind, seed in (("crossing", 1), ("crossing", 2), ("circling", 0))
             for rule in ("centroids", "predicted")]
 
@@ -101,7 +112,7 @@ def run(quick=False):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--part", default="windows", choices=("lookahead", "windows", "cases"))
+    ap.add_argument("--part", default="windows", choices=("lookahead", "windows", "cases", "start"))
     args = ap.parse_args()
     for kw in runs(args.part):
         print(json.dumps(measure(**kw)), flush=True)
