@@ -102,12 +102,16 @@ class _Builder:
         return sym, idx
 
     def _bound(self, idx, lo=None, hi=None):
+        """Tighten the simple bounds of variables ``idx`` to ``lo`` and ``hi`` (scalars or arrays)."""
+        self._bounds(idx if lo is not None else [], 0.0 if lo is None else lo,
+                     idx if hi is not None else [], 0.0 if hi is None else hi)
+
+    def _bounds(self, lo_idx, lo, hi_idx, hi):
+        """``lbx[lo_idx] = max(lbx, lo)``, ``ubx[hi_idx] = min(ubx, hi)`` (a repeated index: the tightest)."""
         lbx = np.concatenate(self.lbx)
         ubx = np.concatenate(self.ubx)
-        if lo is not None:
-            lbx[idx] = np.maximum(lbx[idx], lo)
-        if hi is not None:
-            ubx[idx] = np.minimum(ubx[idx], hi)
+        np.maximum.at(lbx, np.asarray(lo_idx, dtype=int), lo)
+        np.minimum.at(ubx, np.asarray(hi_idx, dtype=int), hi)
         self.lbx, self.ubx = [lbx], [ubx]
 
     def equal(self, expr):
@@ -120,41 +124,59 @@ class _Builder:
     def upper(self, expr, ub, variables, indices, what):
         """Impose ``expr <= ub`` row-wise; single-variable linear rows become bounds."""
         expr = ca.vec(expr)
+        n = expr.numel()
         ub = np.asarray(ub, dtype=float).reshape(-1)
         allv = ca.vertcat(*variables)
         allidx = np.concatenate(indices)
-        keep, keep_ub = [], []
-        # one Jacobian and one offset for all rows: per-row Jacobians were the
-        # bulk of the controller's build time
+        # one Jacobian, one offset and one numerical evaluation for all rows: per-row
+        # symbolic queries were the bulk of the controller's build time
         J = ca.jacobian(expr, allv)
         at_zero = ca.substitute(expr, allv, ca.DM.zeros(allv.numel()))
-        for i in range(expr.numel()):
-            e = expr[i]
-            if not ca.depends_on(e, allv):
-                val = float(ca.evalf(e))
+        dep = np.array(ca.which_depends(expr, allv, 1, True), dtype=bool).reshape(n)
+        rows, cols = (np.asarray(v, dtype=int) for v in J.sparsity().get_triplet())
+        jnz = J.nz[:]
+        count = np.bincount(rows, minlength=n)
+        single = np.flatnonzero(count[rows] == 1)            # the entries alone in their row
+        entry = np.full(n, -1)
+        entry[rows[single]] = single
+        if single.size:
+            const_entry = ~np.array(ca.which_depends(jnz, allv, 1, True), dtype=bool).reshape(-1)
+        else:
+            const_entry = np.zeros(0, dtype=bool)
+        # a row linear in one variable with a constant coefficient becomes a bound
+        linear = np.flatnonzero(dep & (entry >= 0))
+        linear = linear[const_entry[entry[linear]]]
+        constant = np.flatnonzero(~dep)
+        values = np.asarray(ca.evalf(ca.vertcat(expr[constant.tolist()], jnz[entry[linear].tolist()],
+                                                at_zero[linear.tolist()])), dtype=float).ravel()
+        value = dict(zip(constant.tolist(), values[:constant.size].tolist()))
+        coef = dict(zip(linear.tolist(), zip(values[constant.size:constant.size + linear.size].tolist(),
+                                             values[constant.size + linear.size:].tolist())))
+        keep, lo_idx, lo_val, hi_idx, hi_val = [], [], [], [], []
+        for i in range(n):
+            if i in value:
                 # a constant row cannot be enforced, only checked; 1e-6 absorbs the
                 # back-off margin when a terminal ellipsoid touches a constraint exactly
-                if val > ub[i] + 1e-6:
-                    raise ValueError(f"{what} row {i} cannot be met: {val:.6g} > {ub[i]:.6g}")
+                if value[i] > ub[i] + 1e-6:
+                    raise ValueError(f"{what} row {i} cannot be met: {value[i]:.6g} > {ub[i]:.6g}")
                 continue
-            jac = J[i, :]
-            if jac.nnz() == 1 and not ca.depends_on(jac, allv):
-                col = int(jac.sparsity().get_col()[0])
-                a = float(ca.evalf(jac[0, col]))
-                c = float(ca.evalf(at_zero[i]))
+            if i in coef:
+                a, c = coef[i]
                 if abs(a) > _BOUND_TOL:
                     limit = (ub[i] - c) / a
+                    var = allidx[cols[entry[i]]]
                     if a > 0:
-                        self._bound(allidx[col], hi=limit)
+                        hi_idx.append(var), hi_val.append(limit)
                     else:
-                        self._bound(allidx[col], lo=limit)
+                        lo_idx.append(var), lo_val.append(limit)
                     continue
-            keep.append(e)
-            keep_ub.append(ub[i])
+            keep.append(i)
+        if lo_idx or hi_idx:
+            self._bounds(lo_idx, lo_val, hi_idx, hi_val)
         if keep:
-            self.g.append(ca.vertcat(*keep))
+            self.g.append(expr[keep])
             self.lbg.append(np.full(len(keep), -np.inf))
-            self.ubg.append(np.array(keep_ub))
+            self.ubg.append(ub[keep])
             self.eq += [False] * len(keep)
 
     def general(self, expr):
