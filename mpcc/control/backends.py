@@ -383,19 +383,28 @@ class ExactNLP:
         are ``model.function``, the very function ``model.step`` evaluates, and its
         bounds are the true constraints tightened by the back-off margin.
         """
-        if not (np.all(np.isfinite(z)) and np.all(np.isfinite(g))):
+        v = np.concatenate((g, z))
+        if not np.isfinite(v).all():
             return "non_finite_solution"
-        o = self.controller.ocp
-        viol = 0.0
-        if g.size:
-            viol = max(float(np.max(g - o.ubg)), float(np.max(o.lbg - g)))
-        viol = max(viol, float(np.max(z - o.ubx)), float(np.max(o.lbx - z)))
+        lo, hi = self._bounds()
+        viol = max(float(np.max(v - hi)), float(np.max(lo - v)))
         if viol > FEASIBILITY_TOL:
             return f"infeasible_point(max residual {viol:.2g})"
         return None
 
+    def _bounds(self):
+        """The NLP's ``(lbg, lbx)`` and ``(ubg, ubx)``, concatenated once."""
+        both = getattr(self, "_both_bounds", None)
+        if both is None:
+            o = self.controller.ocp
+            both = self._both_bounds = (np.concatenate((o.lbg, o.lbx)), np.concatenate((o.ubg, o.ubx)))
+        return both
+
     def stalled(self, sol, x0):
         """The plan does not move the robot although its target is elsewhere (bool)."""
-        still = np.max(np.abs(sol.u_pred - sol.u_bar)) < 1e-6
-        parked = np.linalg.norm(sol.r_bar - self.controller.model.C @ x0) < 1e-6
-        return bool(still and parked and np.linalg.norm(sol.reference - sol.r_bar) > 1e-3)
+        # cheapest first: the target is almost always where r_bar is, or the robot is moving
+        if not np.linalg.norm(sol.reference - sol.r_bar) > 1e-3:
+            return False
+        if not np.linalg.norm(sol.r_bar - self.controller.model.C @ x0) < 1e-6:
+            return False
+        return bool(np.max(np.abs(sol.u_pred - sol.u_bar)) < 1e-6)

@@ -353,7 +353,7 @@ class Model:
         arr = np.asarray(value, dtype=float)
         if arr.shape != (n,):
             raise ValueError(f"{name} must have shape ({n},), got {arr.shape}")
-        if not np.all(np.isfinite(arr)):
+        if not np.isfinite(arr).all():
             i = int(np.flatnonzero(~np.isfinite(arr))[0])
             raise ValueError(f"{name} has non-finite entry {i}")
         return arr

@@ -365,7 +365,7 @@ class TrackingMPC:
         reference = np.asarray(reference, dtype=float)
         if reference.shape != (m.n_pos,):
             raise ValueError(f"reference must have shape ({m.n_pos},), got {reference.shape}")
-        if not np.all(np.isfinite(reference)):
+        if not np.isfinite(reference).all():
             raise ValueError(f"reference has non-finite entries: {reference}")
         return x0, reference
 

@@ -80,12 +80,14 @@ class WarmStarts:
         us : (N, nu) ndarray
         w : (nw,) ndarray
         """
-        x_last = sol.x_pred[-1]
+        x_pred, u_pred = sol.x_pred, sol.u_pred
+        x_last = x_pred[-1]
         u_last = self.terminal_law(x_last, sol.x_bar, sol.u_bar)
-        us = np.vstack([sol.u_pred[1:], u_last])
+        us = np.empty(u_pred.shape)
+        us[:-1], us[-1] = u_pred[1:], u_last
         # model.function is what model.step evaluates, minus the argument checks
-        x_next = self._step_eval(x_last, u_last)[0]
-        xs = np.vstack([sol.x_pred[1:], x_next])
+        xs = np.empty(x_pred.shape)
+        xs[:-1], xs[-1] = x_pred[1:], self._step_eval(x_last, u_last)[0]
         return xs, us, sol.w
 
     def shift_duals(self, lam_g, lam_x):
@@ -118,8 +120,9 @@ class WarmStarts:
         z = np.zeros(self.n_z)
         z[o.idx_x], z[o.idx_w], z[o.idx_u] = xs, w, us
         if o.idx_v.size:
-            first = us[:1] if u_prev is None else np.reshape(u_prev, (1, -1))
-            z[o.idx_v] = np.vstack([first, us])[:, o.rated]
+            first = us[0] if u_prev is None else np.ravel(u_prev)
+            z[o.idx_v[0]] = first[o.rated]
+            z[o.idx_v[1:]] = us[:, o.rated]
         return z
 
     def initial_guess(self, x0, warm_start=None):
@@ -143,8 +146,7 @@ class WarmStarts:
         u_prev = None
         if warm_start is not None:
             u_prev = warm_start.u0
-            xs, us, w = self.shift(warm_start)
-            xs = xs.copy()
+            xs, us, w = self.shift(warm_start)     # new arrays: x_0 may be overwritten
             xs[0] = x0
             if warm_start.lam_g is not None:
                 lam_g, lam_x = self.shift_duals(warm_start.lam_g, warm_start.lam_x)

@@ -90,7 +90,7 @@ class Agent:
         """
         x = self.x
         u0 = np.asarray(sol.u0, dtype=float).reshape(-1)
-        if not np.all(np.isfinite(u0)):
+        if not np.isfinite(u0).all():
             raise RuntimeError(f"robot {self.index}: the MPC returned a non-finite input {u0} "
                                f"(status {sol.status!r}); this is a bug in the controller")
         x_next = np.asarray(self.model.step(x, u0), dtype=float)  # line 6: apply u_0
