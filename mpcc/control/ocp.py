@@ -28,7 +28,8 @@ documented in :class:`mpcc.MPCOptions`).  Two motion terms are added by default 
 ``docs/motion.md``; ``MPCOptions.PAPER`` switches both off), the input-rate cost
 ``sum_{l=0}^{N} |u_l - u_{l-1}|_Rd^2`` (u_{-1} = u_prev, u_N = u_bar) and the steady-state
 continuity ``|w - w_prev|_S^2``, with the input applied at the previous step and the
-previous artificial steady state as parameters.
+previous artificial steady state as parameters; the l = 0 rate term is weighted by the
+parameter ``applied`` (0 in the first solve of a run, when no input has been applied).
 """
 
 from __future__ import annotations
@@ -102,12 +103,16 @@ class _Builder:
         return sym, idx
 
     def _bound(self, idx, lo=None, hi=None):
+        """Tighten the simple bounds of variables ``idx`` to ``lo`` and ``hi`` (scalars or arrays)."""
+        self._bounds(idx if lo is not None else [], 0.0 if lo is None else lo,
+                     idx if hi is not None else [], 0.0 if hi is None else hi)
+
+    def _bounds(self, lo_idx, lo, hi_idx, hi):
+        """``lbx[lo_idx] = max(lbx, lo)``, ``ubx[hi_idx] = min(ubx, hi)`` (a repeated index: the tightest)."""
         lbx = np.concatenate(self.lbx)
         ubx = np.concatenate(self.ubx)
-        if lo is not None:
-            lbx[idx] = np.maximum(lbx[idx], lo)
-        if hi is not None:
-            ubx[idx] = np.minimum(ubx[idx], hi)
+        np.maximum.at(lbx, np.asarray(lo_idx, dtype=int), lo)
+        np.minimum.at(ubx, np.asarray(hi_idx, dtype=int), hi)
         self.lbx, self.ubx = [lbx], [ubx]
 
     def equal(self, expr):
@@ -120,41 +125,59 @@ class _Builder:
     def upper(self, expr, ub, variables, indices, what):
         """Impose ``expr <= ub`` row-wise; single-variable linear rows become bounds."""
         expr = ca.vec(expr)
+        n = expr.numel()
         ub = np.asarray(ub, dtype=float).reshape(-1)
         allv = ca.vertcat(*variables)
         allidx = np.concatenate(indices)
-        keep, keep_ub = [], []
-        # one Jacobian and one offset for all rows: per-row Jacobians were the
-        # bulk of the controller's build time
+        # one Jacobian, one offset and one numerical evaluation for all rows: per-row
+        # symbolic queries were the bulk of the controller's build time
         J = ca.jacobian(expr, allv)
         at_zero = ca.substitute(expr, allv, ca.DM.zeros(allv.numel()))
-        for i in range(expr.numel()):
-            e = expr[i]
-            if not ca.depends_on(e, allv):
-                val = float(ca.evalf(e))
+        dep = np.array(ca.which_depends(expr, allv, 1, True), dtype=bool).reshape(n)
+        rows, cols = (np.asarray(v, dtype=int) for v in J.sparsity().get_triplet())
+        jnz = J.nz[:]
+        count = np.bincount(rows, minlength=n)
+        single = np.flatnonzero(count[rows] == 1)            # the entries alone in their row
+        entry = np.full(n, -1)
+        entry[rows[single]] = single
+        if single.size:
+            const_entry = ~np.array(ca.which_depends(jnz, allv, 1, True), dtype=bool).reshape(-1)
+        else:
+            const_entry = np.zeros(0, dtype=bool)
+        # a row linear in one variable with a constant coefficient becomes a bound
+        linear = np.flatnonzero(dep & (entry >= 0))
+        linear = linear[const_entry[entry[linear]]]
+        constant = np.flatnonzero(~dep)
+        values = np.asarray(ca.evalf(ca.vertcat(expr[constant.tolist()], jnz[entry[linear].tolist()],
+                                                at_zero[linear.tolist()])), dtype=float).ravel()
+        value = dict(zip(constant.tolist(), values[:constant.size].tolist()))
+        coef = dict(zip(linear.tolist(), zip(values[constant.size:constant.size + linear.size].tolist(),
+                                             values[constant.size + linear.size:].tolist())))
+        keep, lo_idx, lo_val, hi_idx, hi_val = [], [], [], [], []
+        for i in range(n):
+            if i in value:
                 # a constant row cannot be enforced, only checked; 1e-6 absorbs the
                 # back-off margin when a terminal ellipsoid touches a constraint exactly
-                if val > ub[i] + 1e-6:
-                    raise ValueError(f"{what} row {i} cannot be met: {val:.6g} > {ub[i]:.6g}")
+                if value[i] > ub[i] + 1e-6:
+                    raise ValueError(f"{what} row {i} cannot be met: {value[i]:.6g} > {ub[i]:.6g}")
                 continue
-            jac = J[i, :]
-            if jac.nnz() == 1 and not ca.depends_on(jac, allv):
-                col = int(jac.sparsity().get_col()[0])
-                a = float(ca.evalf(jac[0, col]))
-                c = float(ca.evalf(at_zero[i]))
+            if i in coef:
+                a, c = coef[i]
                 if abs(a) > _BOUND_TOL:
                     limit = (ub[i] - c) / a
+                    var = allidx[cols[entry[i]]]
                     if a > 0:
-                        self._bound(allidx[col], hi=limit)
+                        hi_idx.append(var), hi_val.append(limit)
                     else:
-                        self._bound(allidx[col], lo=limit)
+                        lo_idx.append(var), lo_val.append(limit)
                     continue
-            keep.append(e)
-            keep_ub.append(ub[i])
+            keep.append(i)
+        if lo_idx or hi_idx:
+            self._bounds(lo_idx, lo_val, hi_idx, hi_val)
         if keep:
-            self.g.append(ca.vertcat(*keep))
+            self.g.append(expr[keep])
             self.lbg.append(np.full(len(keep), -np.inf))
-            self.ubg.append(np.array(keep_ub))
+            self.ubg.append(ub[keep])
             self.eq += [False] * len(keep)
 
     def general(self, expr):
@@ -234,10 +257,15 @@ class _Problem:
     rated: np.ndarray = None
 
 
-def _stage_cost(pb, k, xk, uk, vk, wk, xb, ub, w_prev):
-    """Stage k < N of (5) plus the motion terms: rate, steady-state continuity (k = 0), reverse, path."""
+def _stage_cost(pb, k, xk, uk, vk, wk, xb, ub, w_prev, applied=1):
+    """Stage k < N of (5) plus the motion terms: rate, steady-state continuity (k = 0), reverse, path.
+
+    ``applied`` (a scalar or symbol, 0 or 1) multiplies stage 0's rate term ``|u_0 - u_prev|``:
+    0 when no input has been applied yet (the first solve of a run).
+    """
     dx, du = xk - xb, uk - ub
-    cost = ca.bilin(ca.DM(pb.Q), dx, dx) + ca.bilin(ca.DM(pb.R), du, du) + _rate_cost(pb, uk, vk)
+    rate = _rate_cost(pb, uk, vk)
+    cost = ca.bilin(ca.DM(pb.Q), dx, dx) + ca.bilin(ca.DM(pb.R), du, du) + (applied * rate if k == 0 else rate)
     if k == 0 and pb.steady_weight is not None:
         cost += ca.bilin(ca.DM(pb.steady_weight), wk - w_prev, wk - w_prev)
     if pb.forward_weight:
@@ -424,12 +452,14 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     applied trajectory (recomputed exactly with ``model.step``) inside the true
     constraints instead of on the wrong side of them by round-off.
 
-    The parameters are ``p = [x0, r, u_prev, w_prev, (vec(A) row-major, b)]``:
-    ``u_prev`` (nu,) the input applied at the previous step and ``w_prev`` (nw,) the
-    previous solve's steady-state variables.  With ``rate_weight`` ((nu, nu) or None) every
+    The parameters are ``p = [x0, r, u_prev, w_prev, applied, (vec(A) row-major, b)]``:
+    ``u_prev`` (nu,) the input applied at the previous step, ``w_prev`` (nw,) the
+    previous solve's steady-state variables and ``applied`` (a scalar, 1 or 0) whether
+    ``u_prev`` is an input actually applied.  With ``rate_weight`` ((nu, nu) or None) every
     stage carries a state ``v_l = u_{l-1}`` (``v_0 = u_prev``) and the cost
     ``sum_{l=0}^{N} |u_l - v_l|_Rd^2`` with ``u_N = u_bar`` (stage-wise, so fatrop's
-    structure detection still applies); ``steady_weight`` ((nw, nw) or None) adds
+    structure detection still applies), its l = 0 term times ``applied`` (the first solve
+    of a run has no applied input to be smooth against); ``steady_weight`` ((nw, nw) or None) adds
     ``|w - w_prev|_S^2``; ``forward_weight`` adds ``w_f min(u_l[0], 0)^2`` per stage;
     ``path_weight`` adds ``w_p (sqrt(|C (x_{l+1} - x_l)|^2 + eps^2) - eps)`` per stage (the
     distance driven, smoothed with ``eps = norm_epsilon``; written with the dynamics).
@@ -443,6 +473,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
     N, nx, nu = horizon, model.nx, model.nu
     B = _Builder()
     x0p, rp, up = ca.SX.sym("x0", nx), ca.SX.sym("r", model.n_pos), ca.SX.sym("u_prev", nu)
+    applied = ca.SX.sym("u_prev_applied")
     wsym, xb_e, ub_e, rb_e, ss_res = _steady_map(model)
     nw = wsym.numel()
     wp = ca.SX.sym("w_prev", nw)
@@ -495,7 +526,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
             if model.A_u.shape[0]:                              # (4e), input part
                 pending.append(lambda uk=uk, iu=iu, k=k: B.upper(
                     model.A_u @ uk, pb.bu, [uk], [iu], f"input constraint at stage {k}"))
-            cost += _stage_cost(pb, k, xk, uk, vk, wk, xb, ub, wp)
+            cost += _stage_cost(pb, k, xk, uk, vk, wk, xb, ub, wp, applied)
         else:                                                   # (4f)
             rows, terminal_cost = _terminal_rows(pb, xk, wk, ix, iw, xk - xb)
             pending += rows
@@ -507,7 +538,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
 
     lbx, ubx = np.concatenate(B.lbx), np.concatenate(B.ubx)
     _check_bounds(lbx, ubx, idx_w[0], terminal)
-    params = [x0p, rp, up, wp] + ([ca.vec(cell_A.T), cell_b] if cell_rows else [])
+    params = [x0p, rp, up, wp, applied] + ([ca.vec(cell_A.T), cell_b] if cell_rows else [])
     nlp = {"x": ca.vertcat(*B.z), "p": ca.vertcat(*params), "f": cost,
            "g": ca.vertcat(*B.g) if B.g else ca.SX(0, 1)}
     return StageOCP(nlp=nlp, lbx=lbx, ubx=ubx,
