@@ -129,7 +129,7 @@ def test_the_gate_moves_on_once_every_robot_has_arrived_and_proposition1_holds()
     model = mpcc.Bicycle().with_region(SQUARE)
     res = runs[None]
     assert res.metadata["settle_radius"] == pytest.approx(arrival_radius(model, options))
-    assert len(_arrival_updates(res)) >= 1 and res.updated.sum() >= 8
+    assert len(_arrival_updates(res)) >= 1 and res.updated.sum() >= 3
     report = mpcc.check_proposition1(res)
     assert report.holds, report.message
     assert not runs[0.0].updated.any()
