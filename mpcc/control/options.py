@@ -58,7 +58,7 @@ class MPCOptions:
     >>> MPCOptions().replace(horizion=5)
     Traceback (most recent call last):
     ...
-    TypeError: unknown MPC option 'horizion' (did you mean 'horizon'?); accepted: backend, forward_weight, horizon, ingredients, input_rate_weight, jit, max_solver_iterations, norm_epsilon, path_weight, Q, R, solver_options, steady_state_weight, target_cost, target_weight, terminal
+    TypeError: unknown MPC option 'horizion' (did you mean 'horizon'?); accepted: backend, forward_weight, horizon, ingredients, input_rate_weight, jit, max_solver_iterations, norm_epsilon, path_weight, Q, R, solver_options, steady_state_weight, target_cost, target_tolerance, target_weight, terminal
     """
 
     horizon: int = 20
