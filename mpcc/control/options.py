@@ -101,8 +101,9 @@ class MPCOptions:
     :class:`mpcc.control.rti.RTISettings`."""
     input_rate_weight: object = None
     """Weight Rd of the input-rate cost ``sum_{l=0}^{N} |u_l - u_{l-1}|_Rd^2`` over the whole
-    horizon, with u_{-1} the input applied at the previous step (a parameter of the problem)
-    and u_N = u_bar.  None (default): 10 times R on the speed of a wheeled model
+    horizon, with u_{-1} the input applied at the previous step (a parameter of the problem;
+    the first solve of a run, with no input applied yet, has no u_0 term) and u_N = u_bar.
+    None (default): 10 times R on the speed of a wheeled model
     (``model.speed_input``: the Bicycle's and the Unicycle's v), off for the other models
     (e.g. a user model from ``Model.from_continuous``, unless it declares ``speed_input``); a
     scalar multiplies R; an (nu,) diagonal or (nu, nu) PSD matrix is Rd itself; 0 switches it
