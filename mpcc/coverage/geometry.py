@@ -682,20 +682,59 @@ def bounded_diagram(positions, region, check=True):
         if elen[k] <= COINCIDENCE_TOL ** 2:
             raise _coincidence_error(p, src[real][k], dst[real][k])
 
-    cc, orient = _circumcentres(aug[simp])
-    A, b = region.halfspaces()
-    b_n = (b - A @ origin) / scale
-    # written as 'not inside' so that a non-finite circumcentre (a sliver triangle) counts as outside
-    with np.errstate(invalid="ignore", over="ignore"):      # inf * 0 of such a centre
-        cc_out = ~np.all(cc @ A.T <= b_n, axis=1)
     boundary = np.zeros(len(aug), dtype=bool)
-    boundary[simp[cc_out].ravel()] = True
     boundary[m:] = True
     neigh = tri.neighbors
     # robots on the convex hull have unbounded Voronoi cells: clip them
     hull_t, hull_k = np.nonzero(neigh < 0)
     boundary[simp[hull_t, (hull_k + 1) % 3]] = True
     boundary[simp[hull_t, (hull_k + 2) % 3]] = True
+    if boundary[:m].all():      # every cell is clipped (e.g. M <= 4 in general position): no interior edge
+        owner, ea, eb = np.zeros(0, dtype=simp.dtype), np.zeros((0, 2)), np.zeros((0, 2))
+        area2 = np.zeros(0)
+    else:
+        owner, ea, eb, area2 = _interior_edges(region, origin, scale, pts, aug, simp, neigh, boundary)
+
+    # neighbour lists of the cells to clip, from the edges of their triangles
+    both_s, both_d = np.concatenate([src, dst]), np.concatenate([dst, src])
+    sel = boundary[both_s] & (both_s < m) & (both_d < m)
+    key = np.unique(both_s[sel] * len(aug) + both_d[sel])
+    e_src, e_dst = key // len(aug), key % len(aug)
+    cuts = np.searchsorted(e_src, np.arange(m + 1))
+    polygons = {}
+    pl = pts.tolist()
+    nb_all = e_dst.tolist()
+    for i in np.flatnonzero(boundary[:m]).tolist():
+        polygons[i] = np.array(_clip_cell(i, pl, nb_all[cuts[i]:cuts[i + 1]], region_poly))
+    fo, fa, fb = _fan(pts, polygons)
+    # a clipped cell contains the true cell; it equals it when no robot is nearer to one
+    # of its vertices than its own (else a Delaunay neighbour was missing: clip exactly)
+    wrong = _nearer_robot(pts, fo, fa)
+    if wrong:
+        tree = cKDTree(pts)
+        for i in wrong:
+            polygons[i] = np.array(_clip_cell_nearest_first(i, pl, tree, region_poly))
+        fo, fa, fb = _fan(pts, polygons)
+    total = (area2.sum() + _fan_cross(pts, fo, fa, fb).sum()) / 2
+    if abs(total - region.area / scale**2) > _PARTITION_TOL:      # a safety net, not seen to fire
+        return _diagram_by_clipping(p, pts, origin, scale, region_poly)
+    return _Diagram(p, origin, scale, pts, np.concatenate([owner, fo]), np.concatenate([ea, fa]),
+                    np.concatenate([eb, fb]), polygons, ~boundary[:m])
+
+
+def _interior_edges(region, origin, scale, pts, aug, simp, neigh, boundary):
+    """The Voronoi edges of the cells that need no clipping, as fan triangles ``(owner, a, b, 2 area)``.
+
+    Marks in ``boundary`` (in place) the robots whose circumcentres leave the region or whose
+    triangles are not locally Delaunay: their cells are clipped instead.
+    """
+    cc, orient = _circumcentres(aug[simp])
+    A, b = region.halfspaces()
+    b_n = (b - A @ origin) / scale
+    # written as 'not inside' so that a non-finite circumcentre (a sliver triangle) counts as outside
+    with np.errstate(invalid="ignore", over="ignore"):      # inf * 0 of such a centre
+        cc_out = ~np.all(cc @ A.T <= b_n, axis=1)
+    boundary[simp[cc_out].ravel()] = True
     # Voronoi edge dual to the Delaunay edge opposite local vertex k of triangle t
     t_idx, k_idx = np.nonzero(neigh > np.arange(len(simp))[:, None])
     other = neigh[t_idx, k_idx]
@@ -726,32 +765,7 @@ def bounded_diagram(positions, region, check=True):
         boundary[simp[np.concatenate([t_idx[edge], other[edge]])].ravel()] = True
         keep = ~boundary[owner]
         owner, ea, eb, area2 = owner[keep], ea[keep], eb[keep], area2[keep]
-
-    # neighbour lists of the cells to clip, from the edges of their triangles
-    both_s, both_d = np.concatenate([src, dst]), np.concatenate([dst, src])
-    sel = boundary[both_s] & (both_s < m) & (both_d < m)
-    key = np.unique(both_s[sel] * len(aug) + both_d[sel])
-    e_src, e_dst = key // len(aug), key % len(aug)
-    cuts = np.searchsorted(e_src, np.arange(m + 1))
-    polygons = {}
-    pl = pts.tolist()
-    nb_all = e_dst.tolist()
-    for i in np.flatnonzero(boundary[:m]).tolist():
-        polygons[i] = np.array(_clip_cell(i, pl, nb_all[cuts[i]:cuts[i + 1]], region_poly))
-    fo, fa, fb = _fan(pts, polygons)
-    # a clipped cell contains the true cell; it equals it when no robot is nearer to one
-    # of its vertices than its own (else a Delaunay neighbour was missing: clip exactly)
-    wrong = _nearer_robot(pts, fo, fa)
-    if wrong:
-        tree = cKDTree(pts)
-        for i in wrong:
-            polygons[i] = np.array(_clip_cell_nearest_first(i, pl, tree, region_poly))
-        fo, fa, fb = _fan(pts, polygons)
-    total = (area2.sum() + _fan_cross(pts, fo, fa, fb).sum()) / 2
-    if abs(total - region.area / scale**2) > _PARTITION_TOL:      # a safety net, not seen to fire
-        return _diagram_by_clipping(p, pts, origin, scale, region_poly)
-    return _Diagram(p, origin, scale, pts, np.concatenate([owner, fo]), np.concatenate([ea, fa]),
-                    np.concatenate([eb, fb]), polygons, ~boundary[:m])
+    return owner, ea, eb, area2
 
 
 def _fan_cross(pts, owner, a, b):
