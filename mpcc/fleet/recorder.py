@@ -111,19 +111,18 @@ class Recorder:
     def record_solves(self, k, outcomes):
         """Lines 3-7 of iteration k: every robot's solution and applied successor."""
         a = self.arrays
-        for i, (sol, x_next) in enumerate(outcomes):
-            u0 = np.asarray(sol.u0, float).reshape(-1)
-            a["inputs"][k, i] = u0
-            a["states"][k + 1, i] = x_next
-            a["success"][k, i] = bool(sol.success)
-            a["statuses"][k, i] = str(sol.status)[:_STATUS_LEN]
-            a["solve_times"][k, i] = float(sol.solve_time)
-            a["solver_iterations"][k, i] = int(sol.iterations or 0)
-            a["fallback"][k, i] = bool(sol.fallback)
-            if self.record_predictions:
-                a["predictions"][k, i] = np.asarray(sol.x_pred, float)
-                a["planned_inputs"][k, i] = np.asarray(sol.u_pred, float)
-            a["artificial_references"][k, i] = np.asarray(sol.r_bar, float).reshape(2)
+        sols = [sol for sol, _ in outcomes]
+        a["inputs"][k] = [np.asarray(sol.u0, float).reshape(-1) for sol in sols]
+        a["states"][k + 1] = [x_next for _, x_next in outcomes]
+        a["success"][k] = [bool(sol.success) for sol in sols]
+        a["statuses"][k] = [str(sol.status)[:_STATUS_LEN] for sol in sols]
+        a["solve_times"][k] = [float(sol.solve_time) for sol in sols]
+        a["solver_iterations"][k] = [int(sol.iterations or 0) for sol in sols]
+        a["fallback"][k] = [bool(sol.fallback) for sol in sols]
+        if self.record_predictions:
+            a["predictions"][k] = [np.asarray(sol.x_pred, float) for sol in sols]
+            a["planned_inputs"][k] = [np.asarray(sol.u_pred, float) for sol in sols]
+        a["artificial_references"][k] = [np.asarray(sol.r_bar, float).reshape(2) for sol in sols]
         for model, robots in self._by_model:   # the violations robot by robot, a model at a time
             a["state_violation"][k + 1, robots] = model.state_violation(a["states"][k + 1, robots])
             a["input_violation"][k, robots] = model.input_violation(a["inputs"][k, robots])
