@@ -9,8 +9,8 @@ alternating the old checkout and this one (``PYTHONPATH`` selects the package; s
 interpreter, same CasADi), ``--rounds`` times with ``--repeats`` timed runs per child after
 one untimed warm-up run (imports, solver plugins).
 
-``python benchmarks/paper_wall_history.py [--old fd91640 | --old-path DIR] [--rounds 4]
-[--repeats 2]`` prints one JSON line per child run and a summary line: medians of the wall
+``python benchmarks/paper_wall_history.py [--old fd91640 | --old-path DIR] [--new-path DIR]
+[--rounds 4] [--repeats 2]`` prints one JSON line per child run and a summary line: medians of the wall
 times, of the recorded solve times (``FleetResult.solve_times`` summed), their difference
 (Python, geometry, build, bookkeeping), solver iterations, H(100) x 24, the ratio of the
 wall medians and the load average before and after.  ``--old REV`` checks the revision out
@@ -107,6 +107,7 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--old", default=BEFORE_ISSUE_19, help="revision to compare with (a temporary worktree)")
     ap.add_argument("--old-path", default=None, help="an existing checkout instead of --old")
+    ap.add_argument("--new-path", default=REPO, help="the checkout compared with it (default: this one)")
     ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--iterations", type=int, default=100)
@@ -116,14 +117,14 @@ def main():
         child(args.child, args.iterations)
         return
     if args.old_path:
-        result = compare(args.old_path, REPO, args.rounds, args.repeats, args.iterations)
+        result = compare(args.old_path, args.new_path, args.rounds, args.repeats, args.iterations)
     else:
         with tempfile.TemporaryDirectory() as tmp:
             old = os.path.join(tmp, "old")
             subprocess.run(["git", "-C", REPO, "worktree", "add", "--detach", old, args.old],
                            check=True, capture_output=True)
             try:
-                result = compare(old, REPO, args.rounds, args.repeats, args.iterations)
+                result = compare(old, args.new_path, args.rounds, args.repeats, args.iterations)
             finally:
                 subprocess.run(["git", "-C", REPO, "worktree", "remove", "--force", old], capture_output=True)
     print(json.dumps({"summary": result["summary"]}))
