@@ -146,6 +146,9 @@ def measure(name, options=None, iterations=None, run=None):
 def paper_wall_ratio(repeats=3, iterations=100):
     """Wall time of the paper's run after over before, alternated ``repeats`` times in one process.
 
+    Both on the current code: "before" is ``MPCOptions.PAPER`` (fd91640's NLP, today's Python).
+    Issue 19's target compares with the code of fd91640 itself: ``paper_wall_history.py``.
+
     Returns
     -------
     dict
