@@ -29,7 +29,7 @@ from .._casadi import Buffered
 from .._validate import ArgumentTypeError, check_weight
 from .backends import ExactNLP
 from .models import Model
-from .ocp import build_stage_ocp, motion_weights
+from .ocp import build_stage_ocp, input_weight, motion_weights
 from .options import BACKENDS, TARGET_COSTS, TERMINALS, MPCOptions, default_backend
 from .warmstart import WarmStarts
 
@@ -635,7 +635,7 @@ def _filled_options(model, options):
     Q = options.Q
     if Q is None:
         Q = 0.01 * np.eye(nx) + (10.0 - 0.01) * model.C.T @ model.C
-    R = 0.1 * np.eye(nu) if options.R is None else options.R
+    R = input_weight(options.R, model)
     Q = check_weight(Q, nx, "Q", definite=False)
     R = check_weight(R, nu, "R", definite=True)
     eps = default_norm_epsilon(model) if options.norm_epsilon is None else options.norm_epsilon

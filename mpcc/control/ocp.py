@@ -386,6 +386,53 @@ def _rate_cost(pb, u, v):
     return ca.bilin(ca.DM(pb.rate_weight[np.ix_(pb.rated, pb.rated)]), d, d)
 
 
+TURN_WEIGHT = 0.003
+"""Default stage weight of a wheeled model's turning inputs (all but ``speed_input``)."""
+
+
+def default_input_weight(model):
+    """The default R of (5): 0.1 on every input, ``TURN_WEIGHT`` on a wheeled model's turning inputs.
+
+    A wheeled model (``model.speed_input`` set: the Bicycle's steering rate, the Unicycle's
+    yaw rate) turns by its other inputs.  With 0.1 on them turning costs more than driving,
+    and near their references the robots hold their steering and swing to and fro on its
+    circle instead of turning to face the reference (docs/motion_path.md); 0.003 prices a
+    turn below the drive it saves.
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    (nu, nu) ndarray
+    """
+    w = np.full(model.nu, 0.1)
+    j = getattr(model, "speed_input", None)
+    if j is not None:
+        w[np.arange(model.nu) != j] = TURN_WEIGHT
+    return np.diag(w)
+
+
+def input_weight(R, model):
+    """``MPCOptions.R`` as given (an (nu,) diagonal or (nu, nu) matrix), a scalar s as s I, None
+    as :func:`default_input_weight`.
+
+    Parameters
+    ----------
+    R : None, float or array_like
+    model : Model
+
+    Returns
+    -------
+    ndarray
+    """
+    if R is None:
+        return default_input_weight(model)
+    R = np.asarray(R, dtype=float)
+    return R * np.eye(model.nu) if R.ndim == 0 else R
+
+
 def motion_weights(options, model):
     """``{"rate_weight", "steady_weight"}`` for :func:`build_stage_ocp` from :class:`mpcc.MPCOptions`.
 
@@ -406,7 +453,7 @@ def motion_weights(options, model):
     """
     nu = model.nu
     nw = (model.n_pos + model.n_steady) if model.steady_function is not None else model.nx + nu
-    R = 0.1 * np.eye(nu) if options.R is None else np.asarray(options.R, dtype=float)
+    R = input_weight(options.R, model)
     R = np.diag(R) if R.ndim == 1 else R
     rate_value = options.input_rate_weight
     if rate_value is None:        # the default: 10 R on a wheeled model's speed, else off

@@ -67,7 +67,11 @@ class MPCOptions:
     """Stage state weight, (nx, nx) or its (nx,) diagonal, symmetric PSD.  None: 10 on the
     position (``C'C``), 0.01 on the other states."""
     R: object = None
-    """Stage input weight, (nu, nu) or its (nu,) diagonal, symmetric PD.  None: 0.1 I."""
+    """Stage input weight, (nu, nu), its (nu,) diagonal or a scalar s (s I), symmetric PD.
+    None: 0.1 on every input, 0.003 on a wheeled model's turning inputs (all but
+    ``model.speed_input``: the Bicycle's steering rate, the Unicycle's yaw rate), so that
+    turning costs less than the drive it saves (``mpcc.control.ocp.default_input_weight``;
+    ``MPCOptions.PAPER`` sets 0.1 I, the paper's)."""
     target_weight: float = 100.0
     """Weight w_t >= 0 of the target cost l_t.  With the norm it must exceed the sensitivity
     of the tracking cost to r_bar for the exact penalty to put r_bar on the reference."""
@@ -155,7 +159,8 @@ class MPCOptions:
     runs (measurements: ``docs/backend_notes.md``).  ``True`` without a C compiler raises
     ``ValueError`` when the controller is built."""
 
-    PAPER = {"input_rate_weight": 0.0, "steady_state_weight": 0.0, "path_weight": 0.0, "target_tolerance": 0.0}
+    PAPER = {"input_rate_weight": 0.0, "steady_state_weight": 0.0, "path_weight": 0.0, "target_tolerance": 0.0,
+             "R": 0.1}
     """The motion terms off: the cost (5) of the paper exactly, the problem of mpcc before
     issue 19 (``MPCOptions(**MPCOptions.PAPER)`` or ``options.replace(**MPCOptions.PAPER)``).
     The robots then reverse to steer (docs/motion.md)."""
