@@ -250,9 +250,10 @@ def test_worker_processes_keep_the_cells_bit_for_bit():
     # the references at the current centroids: with the predicted ones (the default for a moving
     # density) and the motion terms, robot 1's exact fatrop solve at iteration 2 does not return
     # (fatrop 1.1.8's hang, docs/backend_notes.md), and a killed worker takes robot 0's solve with
-    # it, so the runs differ by design there
+    # it, so the runs differ by design there; the same happens at iteration 0 with the default
+    # turning weight (R = 0.003 on the steering rate), hence R = 0.1 I here
     kw = dict(density=_moving(), iterations=4, horizon=5, progress=False, safety_radius=r, backend="rti",
-              reference_update="centroids")
+              reference_update="centroids", mpc_options=mpcc.MPCOptions(R=0.1))
     serial = mpcc.simulate_mpcc(model, x0, Q, **kw)
     procs = mpcc.simulate_mpcc(model, x0, Q, workers=2, **kw)
     _check_invariants(procs, model.with_region(Q), r)
