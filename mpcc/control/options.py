@@ -58,7 +58,7 @@ class MPCOptions:
     >>> MPCOptions().replace(horizion=5)
     Traceback (most recent call last):
     ...
-    TypeError: unknown MPC option 'horizion' (did you mean 'horizon'?); accepted: backend, forward_weight, horizon, ingredients, input_rate_weight, jit, max_solver_iterations, norm_epsilon, path_weight, Q, R, solver_options, steady_state_weight, target_cost, target_weight, terminal
+    TypeError: unknown MPC option 'horizion' (did you mean 'horizon'?); accepted: backend, forward_weight, horizon, ingredients, input_rate_weight, jit, max_solver_iterations, norm_epsilon, path_weight, Q, R, solver_options, steady_state_weight, target_cost, target_tolerance, target_weight, terminal
     """
 
     horizon: int = 20
@@ -82,6 +82,18 @@ class MPCOptions:
     the cost's curvature at its kink is w_t / eps, and a tiny eps stalls the solvers where
     the optimum sits on the kink (measurements: ``docs/backend_notes.md``).  The price is an
     offset of r_bar from the reference of order eps, which vanishes as the robot arrives."""
+    target_tolerance: object = 0.0
+    """Dead band tau >= 0 of the target cost, in position units: an artificial reference
+    r_bar within tau of the reference costs nothing, ``w_t z^3 / (z^2 + eps^2)`` with
+    ``z = max(s - tau, 0)`` and ``s = sqrt(|r_bar - r|^2 + eps^2) - eps`` the smoothed
+    distance (twice continuously differentiable; ``"quadratic"``: ``w_t z^2``).  A robot
+    that has arrived within tau stays at rest instead of re-parking for every millimetre
+    its reference moves (a wheeled robot pays a manoeuvre of path ~ sqrt(turning radius x
+    offset) for a lateral offset), so the fleet ends within about tau of a centroidal configuration (``simulate_mpcc``'s
+    default ``settle_radius`` lets the gate move on once every robot has arrived).  None:
+    ``mpcc.control.mpc.TARGET_TOLERANCE_SCALE`` (1) x ``norm_epsilon`` for the norm
+    cost, 0 for the quadratic one; 0 (default) switches it off (measurements:
+    docs/motion_path.md)."""
     terminal: str = "steady-state"
     """``"steady-state"``: x_N = x_bar on the steady-state manifold, law u = u_bar;
     ``"ellipsoid"``: the Lemma-4 set (x_N - x_bar)'P(x_N - x_bar) <= alpha with cost
@@ -143,7 +155,7 @@ class MPCOptions:
     runs (measurements: ``docs/backend_notes.md``).  ``True`` without a C compiler raises
     ``ValueError`` when the controller is built."""
 
-    PAPER = {"input_rate_weight": 0.0, "steady_state_weight": 0.0, "path_weight": 0.0}
+    PAPER = {"input_rate_weight": 0.0, "steady_state_weight": 0.0, "path_weight": 0.0, "target_tolerance": 0.0}
     """The motion terms off: the cost (5) of the paper exactly, the problem of mpcc before
     issue 19 (``MPCOptions(**MPCOptions.PAPER)`` or ``options.replace(**MPCOptions.PAPER)``).
     The robots then reverse to steer (docs/motion.md)."""
@@ -170,6 +182,8 @@ class MPCOptions:
             if not np.all(np.isfinite(w)) or (w.ndim == 0 and w < 0):
                 raise ValueError(f"{name} must be a finite weight >= 0 (a scalar, diagonal or matrix), "
                                  f"got {getattr(self, name)!r}")
+        if self.target_tolerance is not None:
+            check_real(self.target_tolerance, "target_tolerance", minimum=0.0)
         if self.norm_epsilon is not None:
             check_real(self.norm_epsilon, "norm_epsilon", minimum=0.0, strict=True)
         if self.max_solver_iterations is not None:
