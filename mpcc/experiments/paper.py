@@ -90,7 +90,7 @@ PAPER_MPC_OPTIONS = {"norm_epsilon": 1e-3, "solver_options": {"ipopt.bound_relax
 """TrackingMPC options of the reproduction.
 
 TrackingMPC's default weights are kept (Q = 10 on the position, 0.01 on heading
-and steering; R = 0.1 I; target weight 100 with the norm target cost, the
+and steering; R = 0.1 on the speed, 0.003 on the steering rate; target weight 100 with the norm target cost, the
 exact-penalty offset cost of Ferramosca et al. so that the artificial reference
 reaches the centroid exactly).  Only the smoothing of the norm is widened from
 1e-5 to 1e-3: with L = 0.005 the bicycle's turn rate tan(gamma) v / L is very
