@@ -526,7 +526,9 @@ def run(quick=None):
     cores = fl["cores"]
     big = fl["sizes"].get("100")
     targets = {}
-    default = mpcc.MPCOptions().backend  # what backend=None picks
+    from mpcc.control.mpc import resolve_backend
+
+    default = resolve_backend(None)  # what backend=None picks (the options' field stays None)
     targets["12_reproduction_default_ratio"] = {
         "measured": rep[default]["wall_ratio_to_ipopt"], "target": 0.25, "backend": default,
         "median_s": rep[default]["wall_s"]["median"], "baseline": "ipopt, same run",
