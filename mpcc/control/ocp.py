@@ -330,8 +330,20 @@ def _terminal_rows(pb, xk, wk, ix, iw, dx):
     return [], 0
 
 
-def _target_cost(d, target_weight, target_cost, norm_epsilon, tolerance=0.0):
-    """l_t(r_bar - r) of (5), with the dead band ``tolerance`` (``MPCOptions.target_tolerance``)."""
+def target_cost_term(d, target_weight, target_cost, norm_epsilon, tolerance=0.0):
+    """l_t(r_bar - r) of (5), with the dead band ``tolerance`` (``MPCOptions.target_tolerance``).
+
+    Parameters
+    ----------
+    d : (p,) casadi.SX
+        ``r_bar - r``.
+    target_weight, norm_epsilon, tolerance : float
+    target_cost : {"norm", "quadratic"}
+
+    Returns
+    -------
+    casadi.SX
+    """
     if not tolerance:
         if target_cost == "quadratic":
             return target_weight * ca.sumsqr(d)
@@ -562,7 +574,7 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
         start = B.rows() if k > 0 else 0
         if k == 0:
             pending = _steady_rows(pb, wk, iw, xb, ub)
-            cost += _target_cost(rb - rp, target_weight, target_cost, norm_epsilon, target_tolerance)
+            cost += target_cost_term(rb - rp, target_weight, target_cost, norm_epsilon, target_tolerance)
         elif k < N or terminal == "none":
             pending = _state_rows(pb, k, xk, ix)
         else:

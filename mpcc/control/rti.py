@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from .._casadi import Buffered
-from .ocp import target_profile
+from .ocp import target_cost_term, target_profile
 from .rti_layout import QPLayout
 from .rti_settings import RTISettings, rti_settings
 
@@ -320,13 +320,12 @@ class RealTimeIteration:
         eps, tau = mpc.norm_epsilon, mpc.options.target_tolerance
         zk = ca.SX.sym("zk", z.numel())     # the linearisation point: a constant of the Hessian
         tk = ca.sumsqr(o.xbar(zk[o.idx_w[0].tolist()])[2] - r)
+        exact = target_cost_term(d, mpc.target_weight, "norm", eps, tau)     # the term of f
         if not tau:
-            exact = mpc.target_weight * (ca.sqrt(ca.sumsqr(d) + eps ** 2) - eps)
             major = mpc.target_weight * ca.sumsqr(d) / (2 * ca.sqrt(tk + eps ** 2))
         else:
             t = ca.SX.sym("t")
             slope = ca.Function("slope", [t], [ca.jacobian(target_profile(t, "norm", eps, tau), t)])
-            exact = mpc.target_weight * target_profile(ca.sumsqr(d), "norm", eps, tau)
             major = mpc.target_weight * slope(tk) * ca.sumsqr(d)
         gn = f - exact + major
         return ca.substitute(gn, zk, z)
