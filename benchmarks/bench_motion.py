@@ -133,6 +133,7 @@ def measure(name, options=None, iterations=None, run=None):
         "end_distance": m["max_distance_to_centroid"],
         "end_distance_rel": m["max_distance_to_centroid"] / region.diameter,
         "H_over_fixed_point": m["cost_ratio_to_fixed_point"],
+        "lloyd_iterations_to_fixed_point": m["lloyd_iterations_to_fixed_point"],
         "final_H": float(res.costs[-1]),
         "iterations_to_1pct": m["iterations_to_1pct"],
         "lloyd_iterations_to_1pct": m["baseline_iterations_to_1pct"],

@@ -123,3 +123,32 @@ def test_reversals_of_a_model_without_speed_input_are_counted_on_its_path():
     # a bicycle's record counts the sign changes of its speed input instead
     bike = dataclasses.replace(res, metadata={"dt": 0.1, "motion_limits": [motion_limits(Bicycle())]})
     assert motion_summary(bike)["robots"][0]["reversals"] == 4
+
+
+def test_lloyd_iterations_to_fixed_point_tell_a_saddle_from_stopping_short():
+    import dataclasses
+
+    from lloyd_fleet import lloyd_fleet_result
+    from mpcc.fleet.motion import motion_summary
+
+    res = lloyd_fleet_result(M=2, K=4)
+
+    def ending_at(p):
+        P = res.positions.copy()
+        P[-1] = p
+        return motion_summary(dataclasses.replace(res, positions=P))
+
+    # two robots in the unit square: the halves are the CVT (H = 2 (0.5 (1 + 0.25) / 12) = 5/48)
+    halves = ending_at([[0.25, 0.5], [0.75, 0.5]])
+    assert halves["lloyd_iterations_to_fixed_point"] == 0
+    assert halves["cost_ratio_to_fixed_point"] == pytest.approx(1.0, abs=1e-12)
+    # stopped short: half-way to the halves, one Lloyd step lands on them
+    short = ending_at([[0.375, 0.5], [0.625, 0.5]])
+    assert short["lloyd_iterations_to_fixed_point"] == 1
+    # next to the diagonal split, a saddle (two triangles, H = 2 (0.5 (1 + 1 + 2) / 36) = 1/9):
+    # centroidal to 1e-6, yet Lloyd itself needs many iterations to leave it for the halves
+    eps = 1e-6
+    saddle = ending_at([[1 / 3 + eps, 2 / 3], [2 / 3 - eps, 1 / 3]])
+    assert saddle["max_distance_to_centroid"] < 1e-5
+    assert saddle["cost_ratio_to_fixed_point"] == pytest.approx((1 / 9) / (5 / 48), rel=1e-4)
+    assert saddle["lloyd_iterations_to_fixed_point"] > 10

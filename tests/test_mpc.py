@@ -104,7 +104,10 @@ def test_warm_start_cuts_iterations(mpc):
 
 
 def test_norm_target_reaches_where_quadratic_parks_short(bicycle):
-    x0, r = [0.05, 0.15, 0, 0], [0.25, 0.25]
+    # 5 cm straight beside the reference: the quadratic target cost's pull (w_t |d|^2) never
+    # pays the manoeuvre; from [0.05, 0.15] (ahead and beside) it parks 0.5 mm short with
+    # the default options, 3.5 mm with a steady-state continuity weight of 0.1
+    x0, r = [0.25, 0.20, 0, 0], [0.25, 0.25]
     quad = TrackingMPC(bicycle, target_cost="quadratic")
     states_q, _, sols_q = closed_loop(quad, x0, r, 45)
     states_n, _, sols_n = closed_loop(TrackingMPC(bicycle, target_cost="norm"), x0, r, 45)
@@ -128,8 +131,9 @@ def test_fault_injection_returns_shifted_plan(bicycle, mpc):
     np.testing.assert_array_equal(sol.u0, good.u_pred[1])
     np.testing.assert_array_equal(sol.x_pred, bicycle.simulate(x1, sol.u_pred))
     np.testing.assert_allclose(sol.x_pred[1:], np.vstack([good.x_pred[2:], good.x_pred[-1]]), atol=1e-7)
-    # chained failures keep shifting the (feasible) plan and never raise
-    x = x1
+    # chained failures keep shifting the (feasible) plan and never raise; the plan holds
+    # only when its inputs are applied in turn, from the state it was shifted to
+    x = bicycle.step(x1, sol.u0)
     for _ in range(25):
         sol = starved.solve(x, [0.7, 0.6], warm_start=sol)
         assert not sol.success and sol.fallback

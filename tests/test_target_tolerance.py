@@ -122,7 +122,9 @@ def test_the_gate_moves_on_once_every_robot_has_arrived_and_proposition1_holds()
     grid = np.array([[0.25, 0.25], [0.75, 0.25], [0.25, 0.75], [0.75, 0.75]])
     off = 0.004 * np.array([[1, 0], [0, 1], [-1, 0], [0.6, -0.8]])
     x0 = np.column_stack([grid + off, [0.0, 1.0, -2.0, 3.0], np.zeros(4)])
-    options = mpcc.MPCOptions(horizon=10, target_tolerance=0.01)
+    # (a continuity weight on the heading keeps every robot parked: with the default S = 0
+    # for bicycles some robot still creeps strictly closer, a plain gate update)
+    options = mpcc.MPCOptions(horizon=10, target_tolerance=0.01, steady_state_weight=0.1)
     runs = {settle: mpcc.simulate_mpcc(mpcc.Bicycle(), x0, SQUARE, iterations=10, progress=False,
                                        record_predictions=False, mpc_options=options, settle_radius=settle)
             for settle in (None, 0.0)}

@@ -401,6 +401,35 @@ def _rate_cost(pb, u, v):
 TURN_WEIGHT = 0.003
 """Default stage weight of a wheeled model's turning inputs (all but ``speed_input``)."""
 
+STEADY_STATE_WEIGHT = 0.1
+"""Default weight S of the steady-state continuity cost for a model without ``speed_input``."""
+
+
+def default_steady_state_weight(model):
+    """The default S of ``MPCOptions.steady_state_weight``: 0 for a wheeled model, else 0.1.
+
+    A wheeled model (``model.speed_input`` set) has the turning weight of
+    :func:`default_input_weight` to keep it from swinging to and fro; a continuity cost on
+    its free heading on top pins the heading it parks with, so that every small move of its
+    reference sideways costs a parking manoeuvre (docs/motion_path.md).  The other models
+    keep ``STEADY_STATE_WEIGHT``.
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    float
+
+    Examples
+    --------
+    >>> import mpcc
+    >>> default_steady_state_weight(mpcc.Bicycle()), default_steady_state_weight(mpcc.DragDoubleIntegrator())
+    (0.0, 0.1)
+    """
+    return 0.0 if getattr(model, "speed_input", None) is not None else STEADY_STATE_WEIGHT
+
 
 def default_input_weight(model):
     """The default R of (5): 0.1 on every input, ``TURN_WEIGHT`` on a wheeled model's turning inputs.
@@ -453,7 +482,8 @@ def motion_weights(options, model):
     options : MPCOptions
         Its ``input_rate_weight`` ((nu, nu), (nu,), a scalar times the input weight R, or
         None: 10 R on ``model.speed_input``), ``steady_state_weight`` (a scalar on the free
-        steady-state variables s, or (nw, nw)/(nw,) on all of w), ``forward_weight`` and
+        steady-state variables s, or (nw, nw)/(nw,) on all of w; None:
+        :func:`default_steady_state_weight`), ``forward_weight`` and
         ``path_weight`` (None: ``target_weight / 100``).
     model : Model
 
@@ -477,7 +507,10 @@ def motion_weights(options, model):
     if model.steady_function is None:
         free[:] = 1.0
         free[np.flatnonzero(np.abs(np.asarray(model.C)).sum(axis=0))] = 0.0
-    steady = _square(options.steady_state_weight, nw, "steady_state_weight", scale=np.diag(free))
+    steady_value = options.steady_state_weight
+    if steady_value is None:
+        steady_value = default_steady_state_weight(model)
+    steady = _square(steady_value, nw, "steady_state_weight", scale=np.diag(free))
     path = options.path_weight
     path = float(options.target_weight) / 100.0 if path is None else float(path)
     return {"rate_weight": rate, "steady_weight": steady, "forward_weight": float(options.forward_weight),

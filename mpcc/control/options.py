@@ -123,16 +123,19 @@ class MPCOptions:
     (``model.speed_input``: the Bicycle's and the Unicycle's v), off for the other models
     (e.g. a user model from ``Model.from_continuous``, unless it declares ``speed_input``); a
     scalar multiplies R; an (nu,) diagonal or (nu, nu) PSD matrix is Rd itself; 0 switches it
-    off (the paper's cost (5), ``MPCOptions.PAPER``).  With ``steady_state_weight`` it stops
+    off (the paper's cost (5), ``MPCOptions.PAPER``).  With the turning weight of ``R`` it stops
     the bicycles' back-and-forth (docs/motion.md)."""
-    steady_state_weight: object = 0.1
+    steady_state_weight: object = None
     """Weight S of the steady-state continuity cost ``|w - w_prev|_S^2`` (w_prev: the previous
     solve's artificial steady state, a parameter; the steady state at the robot's position
-    for a solve without a warm start).  A scalar (default 0.1) weighs the free steady-state
-    variables (the bicycle's heading and steering; for ``w = (x_bar, u_bar)`` all of w but
-    the position), never r_bar, so the artificial reference still follows the reference;
-    an (nw,) diagonal or (nw, nw) PSD matrix weighs all of w; 0 switches it off (the
-    paper's cost (5), ``MPCOptions.PAPER``)."""
+    for a solve without a warm start).  A scalar weighs the free steady-state variables (the
+    bicycle's heading and steering; for ``w = (x_bar, u_bar)`` all of w but the position),
+    never r_bar, so the artificial reference still follows the reference; an (nw,) diagonal
+    or (nw, nw) PSD matrix weighs all of w; 0 switches it off (the paper's cost (5),
+    ``MPCOptions.PAPER``).  None (default): 0 for a wheeled model (``model.speed_input``
+    set), whose turning weight keeps it from swinging and which must be free to park facing
+    a new way, ``mpcc.control.ocp.STEADY_STATE_WEIGHT`` (0.1) for the other models
+    (``mpcc.control.ocp.default_steady_state_weight``; docs/motion_path.md)."""
     forward_weight: float = 0.0
     """Weight w_f >= 0 of the reverse-driving cost ``w_f min(u_l[0], 0)^2`` at every stage l:
     for wheeled models, whose first input is the speed, it makes driving backwards dearer
@@ -165,7 +168,7 @@ class MPCOptions:
     issue 19 (``MPCOptions(**MPCOptions.PAPER)`` or ``options.replace(**MPCOptions.PAPER)``).
     The robots then reverse to steer (docs/motion.md)."""
 
-    VEHICLE_MOTION = {"input_rate_weight": None, "steady_state_weight": 0.1, "path_weight": None}
+    VEHICLE_MOTION = {"input_rate_weight": None, "steady_state_weight": None, "path_weight": None}
     """The motion terms of issue 19 (docs/motion.md): the defaults' two plus the path cost
     (``path_weight=None``), which is not a default yet (the rti backend misses with it)."""
 

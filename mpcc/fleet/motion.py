@@ -26,11 +26,14 @@ import numpy as np
 
 from ..control.models import input_bounds
 
-__all__ = ["REVERSAL_FRACTION", "direction_reversals", "input_variation", "iterations_to_within", "motion_limits",
+__all__ = ["FIXED_POINT_BAND", "REVERSAL_FRACTION", "direction_reversals", "input_variation", "iterations_to_within", "motion_limits",
            "motion_summary", "path_length", "reversals"]
 
 REVERSAL_FRACTION = 0.1
 """A step counts for :func:`reversals` when ``|u_0|`` exceeds this fraction of its bound."""
+
+FIXED_POINT_BAND = 0.005
+"""Relative band of ``lloyd_iterations_to_fixed_point`` (issue 19's end game: H within 0.5 %)."""
 
 
 def _array(values, name, ndim):
@@ -273,7 +276,8 @@ def motion_summary(result, density=None):
         })
     pos = result.positions[-1]
     cen, final_cost = centroids_and_cost(pos, region, final_density, check=False)
-    fixed = lloyd(pos, region, final_density, iterations=2000, tol=1e-10).costs[-1]
+    continuation = np.asarray(lloyd(pos, region, final_density, iterations=2000, tol=1e-10).costs, dtype=float)
+    fixed = continuation[-1]
     costs = np.asarray(result.costs, dtype=float)
     out = {
         "robots": robots,
@@ -281,6 +285,7 @@ def motion_summary(result, density=None):
         "max_path_ratio": (max(r["path_ratio"] for r in robots) if base is not None else None),
         "max_distance_to_centroid": float(np.linalg.norm(pos - cen, axis=1).max()),
         "cost_ratio_to_fixed_point": float(final_cost / fixed) if fixed > 0 else None,
+        "lloyd_iterations_to_fixed_point": iterations_to_within(continuation, FIXED_POINT_BAND),
         "iterations_to_1pct": iterations_to_within(costs),
         "baseline_iterations_to_1pct": None if base is None else iterations_to_within(base.costs),
         "mean_cost_ratio_to_baseline": (float(costs.mean() / base.costs.mean())

@@ -299,7 +299,11 @@ class FleetResult:
             same robot) and ``input_variation`` (``sum_k |u(k+1) - u(k)|_1``); fleet:
             ``max_reversals``, ``max_path_ratio``, ``max_distance_to_centroid`` (final
             iterate), ``cost_ratio_to_fixed_point`` (final H over H of the Lloyd fixed point
-            reached from the final positions), ``iterations_to_1pct`` (first iterate from
+            reached from the final positions), ``lloyd_iterations_to_fixed_point`` (the
+            exact Lloyd iterations from the final positions after which H stays within
+            0.5 % of that fixed point: 0 when the run ended there, a few when it stopped
+            short, hundreds when it ended near a saddle of H that Lloyd itself leaves
+            slowly), ``iterations_to_1pct`` (first iterate from
             which H stays within 1 % of its final value) and the baseline's
             ``baseline_iterations_to_1pct``, ``mean_cost_ratio_to_baseline`` (time-averaged
             H over the baseline's).
