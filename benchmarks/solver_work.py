@@ -62,7 +62,8 @@ def _recording(records):
         buf = self.solvers.buffers[self.name]
         records.append({"z0": np.array(z_init, dtype=float), "p": np.array(parameters, dtype=float),
                         "reference": np.array(reference, dtype=float), "previous": state.get("previous"),
-                        "iterations": int(out[3]), "z": buf.outputs["x"].copy(), "ok": out[0] is not None,
+                        "iterations": int(out[3]), "z": buf.outputs["x"].copy(), "f": float(buf.outputs["f"][0]),
+                        "ok": out[0] is not None,
                         "backend": self.name})
         return out
 
@@ -87,7 +88,7 @@ def record(overrides=None, iterations=100):
     result : FleetResult
     records : list of dict
         Per attempt: ``z0`` (n_z,), ``p`` (n_p,), ``reference`` (2,), ``previous`` (2,) or None,
-        ``iterations``, ``z`` (n_z,) the solver's point, ``ok``, ``backend``.
+        ``iterations``, ``z`` (n_z,) the solver's point, ``f`` its cost, ``ok``, ``backend``.
     controller : TrackingMPC
         The controller that solved them (its ``ocp`` is the recorded problem).
     wall : float
@@ -153,8 +154,9 @@ def replay(records, controller, fatrop=None):
     -------
     dict
         ``iterations`` (list, per record), ``moved`` (records whose solution moved by more
-        than :data:`MOVED`), ``failed``, ``time`` (seconds in the solver), ``calls`` (evaluations
-        of the cost, the constraints and the Hessian, summed).
+        than :data:`MOVED`), ``moved_cost`` (their cost minus the recorded one), ``failed``,
+        ``time`` (seconds in the solver), ``calls`` (evaluations of the cost, the constraints
+        and the Hessian).
     """
     ocp = controller.ocp
     opts = backends.solver_options("fatrop", ocp, controller.model, controller.options)
@@ -163,7 +165,7 @@ def replay(records, controller, fatrop=None):
 
     buf = Buffered(ca.nlpsol("replay", "fatrop", ocp.nlp, opts),
                    {"lbx": ocp.lbx, "ubx": ocp.ubx, "lbg": ocp.lbg, "ubg": ocp.ubg})
-    its, moved, failed, spent, calls = [], 0, 0, 0.0, {}
+    its, moved, failed, spent, calls, dcost = [], 0, 0, 0.0, {}, []
     for r in records:
         if r["backend"] != "fatrop":
             continue
@@ -177,8 +179,11 @@ def replay(records, controller, fatrop=None):
         # the buffer's counters run on over its calls (a new buffer here): the last value is the total
         calls = {key: int(stats.get(key, 0)) for key in ("n_call_nlp_f", "n_call_nlp_g", "n_call_nlp_hess_l")}
         failed += not stats.get("success", False)
-        moved += bool(np.max(np.abs(buf.outputs["x"] - r["z"])) > MOVED)
-    return {"iterations": its, "moved": moved, "failed": failed, "time": spent, "calls": calls}
+        if np.max(np.abs(buf.outputs["x"] - r["z"])) > MOVED:
+            moved += 1
+            dcost.append(float(buf.outputs["f"][0]) - r["f"])
+    return {"iterations": its, "moved": moved, "failed": failed, "time": spent, "calls": calls,
+            "moved_cost": dcost}
 
 
 def main():
@@ -217,7 +222,8 @@ def main():
         for name, fat in variants.items():
             out = replay(*recorded["default"], fatrop=fat)
             print(json.dumps({"variant": name, "fatrop": fat, "iterations": sum(out["iterations"]),
-                              "moved": out["moved"], "failed": out["failed"], "time_s": round(out["time"], 3)}),
+                              "moved": out["moved"], "moved_cost": [float(f"{d:.2g}") for d in out["moved_cost"]],
+                              "failed": out["failed"], "time_s": round(out["time"], 3)}),
                   flush=True)
     print(json.dumps({"load_before": load, "load_after": os.getloadavg()}))
 
