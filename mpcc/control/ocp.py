@@ -180,6 +180,53 @@ class _Builder:
             self.ubg.append(ub[keep])
             self.eq += [False] * len(keep)
 
+    def upper_linear(self, A, v, idx, ub, what):
+        """Impose ``A v <= ub`` on a block ``v`` of decision variables (indices ``idx``), A numeric.
+
+        The classification of :meth:`upper` read off A instead of a symbolic Jacobian (the
+        controller's build spent most of its time there): a row with one nonzero coefficient
+        becomes a bound (an all-zero row is checked), every other row stays a row of ``A @ v``.
+
+        Parameters
+        ----------
+        A : (n, len(v)) ndarray
+        v : casadi.SX
+            Decision variables (a block made by :meth:`var`).
+        idx : (len(v),) int ndarray
+        ub : (n,) array_like
+        what : str
+            Named in the error of a row that cannot be met.
+        """
+        A = np.asarray(A)
+        ub = np.asarray(ub, dtype=float).reshape(-1)
+        nonzero = A != 0
+        count = nonzero.sum(axis=1)
+        keep, lo_idx, lo_val, hi_idx, hi_val = [], [], [], [], []
+        for i in range(A.shape[0]):
+            if count[i] == 0:
+                if 0.0 > ub[i] + 1e-6:
+                    raise ValueError(f"{what} row {i} cannot be met: {0.0:.6g} > {ub[i]:.6g}")
+                continue
+            if count[i] == 1:
+                j = int(np.flatnonzero(nonzero[i])[0])
+                a = float(A[i, j])
+                if abs(a) > _BOUND_TOL:
+                    limit = (ub[i] - 0.0) / a
+                    if a > 0:
+                        hi_idx.append(idx[j]), hi_val.append(limit)
+                    else:
+                        lo_idx.append(idx[j]), lo_val.append(limit)
+                    continue
+            keep.append(i)
+        if lo_idx or hi_idx:
+            self._bounds(lo_idx, lo_val, hi_idx, hi_val)
+        if keep:
+            expr = ca.vec(A @ v)
+            self.g.append(expr[keep])
+            self.lbg.append(np.full(len(keep), -np.inf))
+            self.ubg.append(ub[keep])
+            self.eq += [False] * len(keep)
+
     def general(self, expr):
         """Impose ``expr <= 0`` as general rows (expr may depend on parameters)."""
         expr = ca.vec(expr)
@@ -311,7 +358,7 @@ def _state_rows(pb, k, xk, ix):
     """Path rows of stage 0 < k (< N): the state constraint (4e) and the position cell."""
     m, B, rows = pb.model, pb.B, []
     if m.A_x.shape[0]:
-        rows.append(lambda: B.upper(m.A_x @ xk, pb.bx, [xk], [ix], f"state constraint at stage {k}"))
+        rows.append(lambda: B.upper_linear(m.A_x, xk, ix, pb.bx, f"state constraint at stage {k}"))
     if pb.cell_A is not None:
         C_pos = ca.DM(np.asarray(m.C, dtype=float)[:2])
         rows.append(lambda: B.general(ca.mtimes(pb.cell_A, ca.mtimes(C_pos, xk)) - pb.cell_b + pb.margin))
@@ -616,8 +663,8 @@ def build_stage_ocp(model, horizon, Q, R, target_weight, target_cost, terminal,
             uk, iu = B.var(f"u{k}", nu)
             us.append(uk), idx_u.append(iu)
             if model.A_u.shape[0]:                              # (4e), input part
-                pending.append(lambda uk=uk, iu=iu, k=k: B.upper(
-                    model.A_u @ uk, pb.bu, [uk], [iu], f"input constraint at stage {k}"))
+                pending.append(lambda uk=uk, iu=iu, k=k: B.upper_linear(
+                    model.A_u, uk, iu, pb.bu, f"input constraint at stage {k}"))
             cost += _stage_cost(pb, k, xk, uk, vk, wk, xb, ub, wp, applied)
         else:                                                   # (4f)
             rows, terminal_cost = _terminal_rows(pb, xk, wk, ix, iw, xk - xb)
