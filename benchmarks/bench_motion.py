@@ -11,7 +11,9 @@ model's speed, the steady-state continuity and the path cost):
 * ``unicycles``: 6 unicycles, unit square, uniform, 100;
 * ``pentagon``: 8 differential-drive robots (a user model from ``Model.from_continuous``),
   pentagon with 5 m sides, two bumps, from one corner (``own_robot.py``), 400;
-* ``drag``: 8 drag double integrators in a regular hexagon with a bump, 150 (our own case).
+* ``drag``: 8 drag double integrators in a regular hexagon with a bump, 150 (our own case);
+* ``car``: 6 car-like robots (a user model with inputs (a, steering rate), ``own_robot.py``),
+  regular hexagon of radius 2 m, one bump, from one corner, 300.
 
 Per run (:meth:`mpcc.FleetResult.motion_summary`): reversals per robot (min-max), path over
 speed-limited Lloyd's (min-max), end distance to the centroids, H over its Lloyd fixed
@@ -81,6 +83,13 @@ def _pentagon():
     return model, x0, region, density, options, {}, 400
 
 
+def _car():
+    from own_robot import case
+
+    region, density, model, x0, options = case("car")
+    return model, x0, region, density, options, {}, 300
+
+
 def _drag():
     region = mpcc.ConvexPolygon.regular(6, 1.0)
     density = mpcc.GaussianMixture([[0.3, 0.2]], [0.1 * np.eye(2)], [1.0])
@@ -90,7 +99,7 @@ def _drag():
 
 
 CASES = {"paper": _paper, "hexagon": _hexagon, "hotspot": _hotspot, "unicycles": _unicycles,
-         "pentagon": _pentagon, "drag": _drag}
+         "pentagon": _pentagon, "drag": _drag, "car": _car}
 
 
 def measure(name, options=None, iterations=None, run=None):

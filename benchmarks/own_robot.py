@@ -6,6 +6,9 @@ Cases (fleet runs of Algorithm 1, default MPC options, N = 20):
   inputs (a, omega), dt = 0.1, |v| <= 0.5, |a| <= 1, |omega| <= 2, from continuous
   dynamics (RK4), no explicit steady states (the implicit (4h)); a regular pentagon
   with 5 m sides; two Gaussian bumps; 8 robots from one corner;
+* ``car``: a car-like user model (px, py, theta, v, phi), inputs (a, steering rate), wheelbase
+  0.3, |v| <= 0.5, |phi| <= 0.6, from continuous dynamics; a regular hexagon of radius 2 m,
+  one Gaussian bump; 6 robots from one corner (issue 19's own user model);
 * ``hexagon-<model>``: a shipped model (Bicycle, Unicycle, DragDoubleIntegrator) in a
   regular hexagon of radius 1, uniform density, 6 robots from one corner;
 * ``square``: the paper's set-up (Section 6, its MPC options).
@@ -43,6 +46,13 @@ def differential_drive():
         state_bounds={"v": (-0.5, 0.5)}, input_bounds={"a": (-1, 1), "omega": (-2, 2)})
 
 
+def car_like():
+    return mpcc.Model.from_continuous(
+        lambda x, u: ca.vertcat(x[3] * ca.cos(x[2]), x[3] * ca.sin(x[2]), x[3] * ca.tan(x[4]) / 0.3, u[0], u[1]),
+        5, 2, dt=0.1, state_names=["px", "py", "theta", "v", "phi"], input_names=["a", "phi_rate"], name="car",
+        state_bounds={"v": (-0.5, 0.5), "phi": (-0.6, 0.6)}, input_bounds={"a": (-1, 1), "phi_rate": (-1, 1)})
+
+
 def from_corner(region, M, nx, spacing):
     corner = region.vertices[np.argmin(region.vertices.sum(axis=1))]
     inward = (region.centroid - corner) / np.linalg.norm(region.centroid - corner)
@@ -58,6 +68,10 @@ def case(name):
         density = mpcc.GaussianMixture([[-1.5, 1.0], [1.5, -1.0]], [0.5 * np.eye(2)] * 2, [0.5, 0.5])
         model = differential_drive()
         return region, density, model, from_corner(region, 8, 4, 0.35), {}
+    if name == "car":
+        region = mpcc.ConvexPolygon.regular(6, 2.0)
+        density = mpcc.GaussianMixture([[0.6, 0.4]], [0.4 * np.eye(2)], [1.0])
+        return region, density, car_like(), from_corner(region, 6, 5, 0.3), {}
     if name.startswith("hexagon-"):
         model = getattr(mpcc, name.split("-", 1)[1])()
         region = mpcc.ConvexPolygon.regular(6, 1.0)

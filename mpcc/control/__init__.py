@@ -3,6 +3,7 @@
 - :mod:`.models`: discrete-time models (2) with polytopic constraints (3), the bicycle (7);
 - :mod:`.constraints`: the polytopes of (3): boxes, rows, violations, position bounds;
 - :mod:`.discretise`: continuous dynamics to the discrete map of (2) (Euler, RK4);
+- :mod:`.turning`: which inputs of a model steer (the default input weight's turning inputs);
 - :mod:`.ocp`: problem (4) transcribed as a stage-ordered CasADi NLP;
 - :mod:`.options`: :class:`MPCOptions`, the MPC's settings;
 - :mod:`.mpc`: :class:`TrackingMPC` (build once, solve many; the controller interface) and a

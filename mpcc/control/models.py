@@ -40,6 +40,7 @@ from .constraints import (
     with_bounds,
 )
 from .discretise import discretise
+from .turning import turning_inputs as find_turning_inputs
 
 __all__ = [
     "Bicycle",
@@ -137,6 +138,11 @@ class Model:
     dt : float, optional
         Sampling time [s] of the discrete-time map (metadata, e.g. for
         time-varying densities); :meth:`from_continuous` sets it.
+    turning_inputs : sequence of str or int, optional
+        The inputs that steer (names of ``input_names`` or indices), which the default
+        input weight R of :class:`mpcc.MPCOptions` weighs less.  None (default): found from
+        the dynamics, :func:`mpcc.control.turning.turning_inputs` (the inputs with no
+        first-order effect on the position at rest, e.g. a yaw rate); ``()`` declares none.
 
     Attributes
     ----------
@@ -156,6 +162,11 @@ class Model:
         Index of the input that is the robot's forward speed (a wheeled model: 0 for the
         Bicycle and the Unicycle), None for the others.  The default input-rate cost of
         :class:`mpcc.MPCOptions` weighs it; set it on a user model with such an input.
+    turning_inputs : tuple of int
+        Indices of the inputs that steer (the Bicycle's steering rate, a yaw rate): as
+        given, else found from the dynamics on first use
+        (:func:`mpcc.control.turning.turning_inputs`).  The default input weight R of
+        :class:`mpcc.MPCOptions` weighs them by ``mpcc.control.ocp.TURN_WEIGHT``.
 
     Notes
     -----
@@ -169,7 +180,7 @@ class Model:
                  steady_state=None, n_steady=0, steady_lower=None, steady_upper=None,
                  name="model", state_names=None, input_names=None,
                  state_labels=None, input_labels=None, state_bounds=None, input_bounds=None,
-                 dt=None):
+                 dt=None, turning_inputs=None):
         if not callable(f):
             raise ArgumentTypeError(f"f must be callable f(x, u), got {type(f).__name__}")
         for label, val in (("nx", nx), ("nu", nu), ("n_steady", n_steady)):
@@ -188,6 +199,8 @@ class Model:
                              + (f" of rank {np.linalg.matrix_rank(self.C)}" if self.C.shape[0] == 2 else ""))
         self.n_pos = self.C.shape[0]
         self.dt = None if dt is None else check_positive(dt, "dt")
+        self._turning_inputs = None if turning_inputs is None else self._input_indices(turning_inputs,
+                                                                                      "turning_inputs")
         self.A_x, self.b_x, self.state_labels = polytope(A_x, b_x, self.nx, "A_x", "b_x", state_labels)
         self.A_u, self.b_u, self.input_labels = polytope(A_u, b_u, self.nu, "A_u", "b_u", input_labels)
         self.A_x, self.b_x, self.state_labels = with_bounds(
@@ -324,7 +337,48 @@ class Model:
         options.setdefault("name", "continuous_model")
         return cls(step, int(nx), int(nu), C, dt=dt, **options)
 
+    @property
+    def turning_inputs(self):
+        """Indices of the inputs that steer, as declared or found from the dynamics (tuple of int).
+
+        Found once, on first use, by :func:`mpcc.control.turning.turning_inputs`: the inputs
+        that reach the position only through the motion (no first-order effect at rest).
+
+        Examples
+        --------
+        >>> Bicycle().turning_inputs
+        (1,)
+        """
+        found = self.__dict__.get("_turning_inputs")
+        if found is None:
+            found = find_turning_inputs(self)
+            self.__dict__["_turning_inputs"] = found
+        return found
+
     # ----------------------------------------------------------------- helpers
+    def _input_indices(self, inputs, label):
+        """A sorted tuple of input indices from names of ``input_names`` or integers."""
+        if isinstance(inputs, (str, int, np.integer)):
+            inputs = [inputs]
+        try:
+            items = list(inputs)
+        except TypeError:
+            raise ArgumentTypeError(f"{label} must be a sequence of input names or indices, "
+                                    f"got {type(inputs).__name__}") from None
+        out = set()
+        for item in items:
+            if isinstance(item, str):
+                if item not in self.input_names:
+                    raise ValueError(f"{label}: {item!r} is not an input name; the inputs are {self.input_names}")
+                out.add(self.input_names.index(item))
+            elif isinstance(item, (int, np.integer)) and not isinstance(item, bool):
+                if not 0 <= int(item) < self.nu:
+                    raise ValueError(f"{label}: input index {item} is out of range 0..{self.nu - 1}")
+                out.add(int(item))
+            else:
+                raise ArgumentTypeError(f"{label} entries must be input names or indices, got {item!r}")
+        return tuple(sorted(out))
+
     @staticmethod
     def _names(names, n, prefix, label):
         if names is None:

@@ -399,17 +399,19 @@ def _rate_cost(pb, u, v):
 
 
 TURN_WEIGHT = 0.003
-"""Default stage weight of a wheeled model's turning inputs (all but ``speed_input``)."""
+"""Default stage weight of a model's turning inputs (``model.turning_inputs``)."""
 
 
 def default_input_weight(model):
-    """The default R of (5): 0.1 on every input, ``TURN_WEIGHT`` on a wheeled model's turning inputs.
+    """The default R of (5): 0.1 on every input, ``TURN_WEIGHT`` on the model's turning inputs.
 
-    A wheeled model (``model.speed_input`` set: the Bicycle's steering rate, the Unicycle's
-    yaw rate) turns by its other inputs.  With 0.1 on them turning costs more than driving,
-    and near their references the robots hold their steering and swing to and fro on its
-    circle instead of turning to face the reference (docs/motion_path.md); 0.003 prices a
-    turn below the drive it saves.
+    A turning input (``model.turning_inputs``: the Bicycle's steering rate, the Unicycle's
+    yaw rate, the yaw rate of a user's differential drive; :mod:`mpcc.control.turning`)
+    moves the robot only while it drives, and a turn of O(1) rad is needed whatever the
+    distance to go.  With 0.1 on it turning costs more than driving, and near their
+    references the robots hold their heading or steering and swing to and fro instead of
+    turning to face the reference (docs/motion_path.md); 0.003 prices a turn below the
+    drive it saves.  A model without turning inputs (a double integrator) gets 0.1 I.
 
     Parameters
     ----------
@@ -420,9 +422,7 @@ def default_input_weight(model):
     (nu, nu) ndarray
     """
     w = np.full(model.nu, 0.1)
-    j = getattr(model, "speed_input", None)
-    if j is not None:
-        w[np.arange(model.nu) != j] = TURN_WEIGHT
+    w[list(getattr(model, "turning_inputs", ()))] = TURN_WEIGHT
     return np.diag(w)
 
 

@@ -68,9 +68,10 @@ class MPCOptions:
     position (``C'C``), 0.01 on the other states."""
     R: object = None
     """Stage input weight, (nu, nu), its (nu,) diagonal or a scalar s (s I), symmetric PD.
-    None: 0.1 on every input, 0.003 on a wheeled model's turning inputs (all but
-    ``model.speed_input``: the Bicycle's steering rate, the Unicycle's yaw rate), so that
-    turning costs less than the drive it saves (``mpcc.control.ocp.default_input_weight``;
+    None: 0.1 on every input, 0.003 on the model's turning inputs (``model.turning_inputs``,
+    found from the dynamics: the Bicycle's steering rate, the Unicycle's yaw rate, a user
+    differential drive's yaw rate), so that turning costs less than the drive it saves
+    (``mpcc.control.ocp.default_input_weight``;
     ``MPCOptions.PAPER`` sets 0.1 I, the paper's)."""
     target_weight: float = 100.0
     """Weight w_t >= 0 of the target cost l_t.  With the norm it must exceed the sensitivity
