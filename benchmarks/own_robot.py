@@ -46,11 +46,19 @@ def differential_drive():
         state_bounds={"v": (-0.5, 0.5)}, input_bounds={"a": (-1, 1), "omega": (-2, 2)})
 
 
-def car_like():
+def car_like(wheelbase=0.3, phi_max=0.6):
     return mpcc.Model.from_continuous(
-        lambda x, u: ca.vertcat(x[3] * ca.cos(x[2]), x[3] * ca.sin(x[2]), x[3] * ca.tan(x[4]) / 0.3, u[0], u[1]),
+        lambda x, u: ca.vertcat(x[3] * ca.cos(x[2]), x[3] * ca.sin(x[2]), x[3] * ca.tan(x[4]) / wheelbase, u[0],
+                                u[1]),
         5, 2, dt=0.1, state_names=["px", "py", "theta", "v", "phi"], input_names=["a", "phi_rate"], name="car",
-        state_bounds={"v": (-0.5, 0.5), "phi": (-0.6, 0.6)}, input_bounds={"a": (-1, 1), "phi_rate": (-1, 1)})
+        state_bounds={"v": (-0.5, 0.5), "phi": (-phi_max, phi_max)}, input_bounds={"a": (-1, 1), "phi_rate": (-1, 1)})
+
+
+def lagged_unicycle(tau=0.3):
+    return mpcc.Model.from_continuous(
+        lambda x, u: ca.vertcat(x[3] * ca.cos(x[2]), x[3] * ca.sin(x[2]), u[1], (u[0] - x[3]) / tau), 4, 2, dt=0.1,
+        state_names=["px", "py", "theta", "v"], input_names=["v_cmd", "omega"], name="lagged_unicycle",
+        state_bounds={"v": (-0.5, 0.5)}, input_bounds={"v_cmd": (-0.5, 0.5), "omega": (-2, 2)})
 
 
 def from_corner(region, M, nx, spacing):
@@ -68,10 +76,11 @@ def case(name):
         density = mpcc.GaussianMixture([[-1.5, 1.0], [1.5, -1.0]], [0.5 * np.eye(2)] * 2, [0.5, 0.5])
         model = differential_drive()
         return region, density, model, from_corner(region, 8, 4, 0.35), {}
-    if name == "car":
+    if name in ("car", "agile-car", "lagged-unicycle"):
         region = mpcc.ConvexPolygon.regular(6, 2.0)
         density = mpcc.GaussianMixture([[0.6, 0.4]], [0.4 * np.eye(2)], [1.0])
-        return region, density, car_like(), from_corner(region, 6, 5, 0.3), {}
+        model = {"car": car_like, "agile-car": lambda: car_like(0.1, 0.8), "lagged-unicycle": lagged_unicycle}[name]()
+        return region, density, model, from_corner(region, 6, model.nx, 0.3), {}
     if name.startswith("hexagon-"):
         model = getattr(mpcc, name.split("-", 1)[1])()
         region = mpcc.ConvexPolygon.regular(6, 1.0)

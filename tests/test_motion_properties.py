@@ -5,7 +5,8 @@ fleet of 4-12 robots (4-6 under MPCC_FAST) at random distinct positions, a stati
 Gaussian bump at a random point of the region) and the model: every shipped model and two user
 models from ``Model.from_continuous`` (a unicycle with inputs (v, omega) that declares its
 ``speed_input``, so the default input-rate cost weighs it, and a differential drive with
-inputs (a, omega), for which it is off).  Runs are short (MPCC_FAST: fewer examples, fewer
+inputs (a, omega), whose turning input omega is found from its dynamics and whose drive input
+a the rate cost weighs).  Runs are short (MPCC_FAST: fewer examples, fewer
 iterations; ``MPCC_MOTION_EXAMPLES=n`` draws n static cases instead); CI derandomises the
 search (tests/conftest.py).
 

@@ -2,8 +2,9 @@
 
 A turning input moves the robot only while it drives: held from a state of rest, it displaces
 the position by o(h) for an input step h (here: not at all, or O(h^2)), where a drive input
-displaces it by O(h).  The default R of (5) weighs turning inputs by ``TURN_WEIGHT``
-(docs/motion_path.md, the user-model section).
+displaces it by O(h).  The default R of (5) weighs turning inputs by ``TURN_WEIGHT``, and the
+default input-rate cost weighs a turning model's drive inputs (docs/motion_path.md, the
+user-model section).
 """
 
 import pickle
@@ -13,8 +14,8 @@ import numpy as np
 import pytest
 
 import mpcc
-from mpcc.control.ocp import TURN_WEIGHT, default_input_weight
-from mpcc.control.turning import rest_states, turning_inputs
+from mpcc.control.ocp import TURN_WEIGHT, default_input_weight, motion_weights
+from mpcc.control.turning import drive_inputs, rest_states, turning_inputs
 
 
 def differential_drive(**kw):
@@ -103,3 +104,26 @@ def test_turning_inputs_are_validated():
 def test_a_model_without_rest_has_no_turning_inputs():
     drift = mpcc.Model.from_continuous(lambda x, u: ca.vertcat(1.0 + 0 * x[0], u[0], u[1]), 3, 2, dt=0.1)
     assert rest_states(drift) == [] and drift.turning_inputs == ()
+
+
+def test_the_default_rate_cost_weighs_the_drive_inputs_of_a_model_that_turns():
+    options = mpcc.MPCOptions()
+    for make, drive in [(mpcc.Bicycle, (0,)), (mpcc.Unicycle, (0,)), (differential_drive, (0,)), (car, (0,)),
+                        (mpcc.DragDoubleIntegrator, ()), (double_integrator_with_pan, ())]:
+        model = make()
+        assert drive_inputs(model) == drive
+        Rd = motion_weights(options, model)["rate_weight"]
+        R = default_input_weight(model)
+        if drive:
+            expected = np.zeros((model.nu, model.nu))
+            expected[drive, drive] = 10 * R[drive, drive]
+            assert np.array_equal(Rd, expected)
+        else:
+            assert Rd is None
+    # a declared speed input is the drive input, whatever else the model has
+    unicycle = mpcc.Model.from_continuous(lambda x, u: ca.vertcat(u[0] * ca.cos(x[2]), u[0] * ca.sin(x[2]), u[1]),
+                                          3, 2, dt=0.1)
+    assert drive_inputs(unicycle) == (0,)
+    unicycle.speed_input = 1
+    assert drive_inputs(unicycle) == (1,)
+    assert motion_weights(options.replace(input_rate_weight=0), differential_drive())["rate_weight"] is None

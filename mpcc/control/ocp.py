@@ -39,6 +39,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .turning import drive_inputs
+
 _BOUND_TOL = 1e-12
 
 
@@ -452,7 +454,7 @@ def motion_weights(options, model):
     ----------
     options : MPCOptions
         Its ``input_rate_weight`` ((nu, nu), (nu,), a scalar times the input weight R, or
-        None: 10 R on ``model.speed_input``), ``steady_state_weight`` (a scalar on the free
+        None: 10 R on the drive inputs, :func:`mpcc.control.turning.drive_inputs`), ``steady_state_weight`` (a scalar on the free
         steady-state variables s, or (nw, nw)/(nw,) on all of w), ``forward_weight`` and
         ``path_weight`` (None: ``target_weight / 100``).
     model : Model
@@ -468,9 +470,8 @@ def motion_weights(options, model):
     R = input_weight(options.R, model)
     R = np.diag(R) if R.ndim == 1 else R
     rate_value = options.input_rate_weight
-    if rate_value is None:        # the default: 10 R on a wheeled model's speed, else off
-        j = getattr(model, "speed_input", None)
-        rate_value = 0.0 if j is None else np.where(np.arange(nu) == j, 10.0 * np.diag(R), 0.0)
+    if rate_value is None:        # the default: 10 R on a wheeled model's drive inputs, else off
+        rate_value = np.where(np.isin(np.arange(nu), drive_inputs(model)), 10.0 * np.diag(R), 0.0)
     rate = _square(rate_value, nu, "input_rate_weight", scale=R)
     free = np.zeros(nw)
     free[model.n_pos:] = 1.0          # s of (r_bar, s); for w = (x_bar, u_bar), all but the position

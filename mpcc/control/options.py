@@ -120,9 +120,10 @@ class MPCOptions:
     """Weight Rd of the input-rate cost ``sum_{l=0}^{N} |u_l - u_{l-1}|_Rd^2`` over the whole
     horizon, with u_{-1} the input applied at the previous step (a parameter of the problem;
     the first solve of a run, with no input applied yet, has no u_0 term) and u_N = u_bar.
-    None (default): 10 times R on the speed of a wheeled model
-    (``model.speed_input``: the Bicycle's and the Unicycle's v), off for the other models
-    (e.g. a user model from ``Model.from_continuous``, unless it declares ``speed_input``); a
+    None (default): 10 times R on the drive inputs of a wheeled model, one with turning
+    inputs (``mpcc.control.turning.drive_inputs``: ``model.speed_input``, the Bicycle's and
+    the Unicycle's v, else every input but ``model.turning_inputs``, e.g. the acceleration of
+    a user's differential drive), off for the other models (double integrators); a
     scalar multiplies R; an (nu,) diagonal or (nu, nu) PSD matrix is Rd itself; 0 switches it
     off (the paper's cost (5), ``MPCOptions.PAPER``).  With ``steady_state_weight`` it stops
     the bicycles' back-and-forth (docs/motion.md)."""

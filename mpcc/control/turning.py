@@ -15,7 +15,10 @@ balanced for the drive makes turning the dearest part of every short manoeuvre
 (docs/motion_path.md); :func:`mpcc.control.ocp.default_input_weight` therefore weighs turning
 inputs less.  :func:`turning_inputs` decides from the model alone (its dynamics, position
 selector and steady states), so a user model from :meth:`mpcc.Model.from_continuous` needs
-no declaration; ``Model(..., turning_inputs=...)`` overrides it.
+no declaration; ``Model(..., turning_inputs=...)`` overrides it.  The other inputs of a model
+that turns are its *drive inputs* (:func:`drive_inputs`: a speed, a speed command or an
+acceleration along the heading), which the default input-rate cost of
+:class:`mpcc.MPCOptions` weighs.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["REST_SAMPLES", "rest_states", "turning_inputs"]
+__all__ = ["REST_SAMPLES", "drive_inputs", "rest_states", "turning_inputs"]
 
 REST_SAMPLES = 5
 """Steady states at which :func:`turning_inputs` linearises the model."""
@@ -169,3 +172,34 @@ def turning_inputs(model, samples=REST_SAMPLES, rtol=1e-9):
         moved = np.abs(np.einsum("pi,kij->kpj", C, reach)).max(axis=(0, 1)) > rtol * scale
         still &= ~moved
     return tuple(int(j) for j in np.flatnonzero(still))
+
+
+def drive_inputs(model):
+    """Indices of the inputs that drive a model that turns: ``speed_input``, else all but the turning ones.
+
+    A model with turning inputs (a wheeled robot) drives by its other inputs: a declared
+    ``model.speed_input`` (the Bicycle's and the Unicycle's v), else every input that is not
+    a turning input (a user differential drive's acceleration, a speed command).  A model
+    without turning inputs (a double integrator) has none: it moves in every direction.
+
+    Parameters
+    ----------
+    model : Model
+
+    Returns
+    -------
+    tuple of int
+
+    Examples
+    --------
+    >>> from mpcc import Bicycle, DragDoubleIntegrator
+    >>> drive_inputs(Bicycle()), drive_inputs(DragDoubleIntegrator())
+    ((0,), ())
+    """
+    turning = tuple(getattr(model, "turning_inputs", ()))
+    if not turning:
+        return ()
+    j = getattr(model, "speed_input", None)
+    if j is not None:
+        return (int(j),)
+    return tuple(i for i in range(model.nu) if i not in turning)
