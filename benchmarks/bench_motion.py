@@ -12,8 +12,9 @@ model's speed, the steady-state continuity and the path cost):
 * ``pentagon``: 8 differential-drive robots (a user model from ``Model.from_continuous``),
   pentagon with 5 m sides, two bumps, from one corner (``own_robot.py``), 400;
 * ``drag``: 8 drag double integrators in a regular hexagon with a bump, 150 (our own case);
-* ``car``: 6 car-like robots (a user model with inputs (a, steering rate), ``own_robot.py``),
-  regular hexagon of radius 2 m, one bump, from one corner, 300.
+* ``car``, ``agile-car``, ``lagged-unicycle``: 6 robots of a user model (``own_robot.py``: a car
+  with inputs (a, steering rate), wheelbase 0.3 / 0.1; a unicycle whose speed follows a
+  speed command with a lag), regular hexagon of radius 2 m, one bump, from one corner, 300.
 
 Per run (:meth:`mpcc.FleetResult.motion_summary`): reversals per robot (min-max), path over
 speed-limited Lloyd's (min-max), end distance to the centroids, H over its Lloyd fixed
@@ -83,10 +84,11 @@ def _pentagon():
     return model, x0, region, density, options, {}, 400
 
 
-def _car():
+def _own(name):
+    """A user-model case of ``own_robot.py`` (``car``, ``agile-car``, ``lagged-unicycle``), 300 iterations."""
     from own_robot import case
 
-    region, density, model, x0, options = case("car")
+    region, density, model, x0, options = case(name)
     return model, x0, region, density, options, {}, 300
 
 
@@ -99,7 +101,8 @@ def _drag():
 
 
 CASES = {"paper": _paper, "hexagon": _hexagon, "hotspot": _hotspot, "unicycles": _unicycles,
-         "pentagon": _pentagon, "drag": _drag, "car": _car}
+         "pentagon": _pentagon, "drag": _drag, "car": lambda: _own("car"), "agile-car": lambda: _own("agile-car"),
+         "lagged-unicycle": lambda: _own("lagged-unicycle")}
 
 
 def measure(name, options=None, iterations=None, run=None):

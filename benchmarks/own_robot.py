@@ -6,9 +6,11 @@ Cases (fleet runs of Algorithm 1, default MPC options, N = 20):
   inputs (a, omega), dt = 0.1, |v| <= 0.5, |a| <= 1, |omega| <= 2, from continuous
   dynamics (RK4), no explicit steady states (the implicit (4h)); a regular pentagon
   with 5 m sides; two Gaussian bumps; 8 robots from one corner;
-* ``car``: a car-like user model (px, py, theta, v, phi), inputs (a, steering rate), wheelbase
-  0.3, |v| <= 0.5, |phi| <= 0.6, from continuous dynamics; a regular hexagon of radius 2 m,
-  one Gaussian bump; 6 robots from one corner (issue 19's own user model);
+* ``car``, ``agile-car``: a car-like user model (px, py, theta, v, phi), inputs (a, steering
+  rate), wheelbase 0.3 with |phi| <= 0.6 / 0.1 with |phi| <= 0.8, |v| <= 0.5; ``lagged-unicycle``:
+  (px, py, theta, v), inputs (speed command, omega), v following the command with a 0.3 s lag;
+  from continuous dynamics, a regular hexagon of radius 2 m, one Gaussian bump, 6 robots from
+  one corner (issue 19's own user models);
 * ``hexagon-<model>``: a shipped model (Bicycle, Unicycle, DragDoubleIntegrator) in a
   regular hexagon of radius 1, uniform density, 6 robots from one corner;
 * ``square``: the paper's set-up (Section 6, its MPC options).
