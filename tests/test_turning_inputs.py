@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 
 import mpcc
-from mpcc.control.ocp import TURN_WEIGHT, default_input_weight, motion_weights
+from mpcc.control.ocp import (STEADY_STATE_WEIGHT, TURN_WEIGHT, default_input_weight, default_steady_state_weight,
+                              motion_weights)
 from mpcc.control.turning import drive_inputs, rest_states, turning_inputs
 
 
@@ -127,3 +128,11 @@ def test_the_default_rate_cost_weighs_the_drive_inputs_of_a_model_that_turns():
     unicycle.speed_input = 1
     assert drive_inputs(unicycle) == (1,)
     assert motion_weights(options.replace(input_rate_weight=0), differential_drive())["rate_weight"] is None
+
+
+def test_the_default_steady_state_weight_is_off_for_every_model_that_turns():
+    for make in (mpcc.Bicycle, mpcc.Unicycle, differential_drive, car):
+        assert default_steady_state_weight(make()) == 0.0
+    for make in (mpcc.DragDoubleIntegrator, double_integrator_with_pan):
+        assert default_steady_state_weight(make()) == STEADY_STATE_WEIGHT
+    assert default_steady_state_weight(differential_drive(turning_inputs=())) == STEADY_STATE_WEIGHT

@@ -404,17 +404,18 @@ TURN_WEIGHT = 0.003
 """Default stage weight of a model's turning inputs (``model.turning_inputs``)."""
 
 STEADY_STATE_WEIGHT = 0.1
-"""Default weight S of the steady-state continuity cost for a model without ``speed_input``."""
+"""Default weight S of the steady-state continuity cost for a model without turning inputs."""
 
 
 def default_steady_state_weight(model):
     """The default S of ``MPCOptions.steady_state_weight``: 0 for a wheeled model, else 0.1.
 
-    A wheeled model (``model.speed_input`` set) has the turning weight of
+    A wheeled model (one with turning inputs, ``model.turning_inputs``: the Bicycle, the
+    Unicycle, a user's differential drive or car) has the turning weight of
     :func:`default_input_weight` to keep it from swinging to and fro; a continuity cost on
     its free heading on top pins the heading it parks with, so that every small move of its
     reference sideways costs a parking manoeuvre (docs/motion_path.md).  The other models
-    keep ``STEADY_STATE_WEIGHT``.
+    (double integrators) keep ``STEADY_STATE_WEIGHT``.
 
     Parameters
     ----------
@@ -430,7 +431,7 @@ def default_steady_state_weight(model):
     >>> default_steady_state_weight(mpcc.Bicycle()), default_steady_state_weight(mpcc.DragDoubleIntegrator())
     (0.0, 0.1)
     """
-    return 0.0 if getattr(model, "speed_input", None) is not None else STEADY_STATE_WEIGHT
+    return 0.0 if tuple(getattr(model, "turning_inputs", ())) else STEADY_STATE_WEIGHT
 
 
 def default_input_weight(model):

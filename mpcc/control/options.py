@@ -134,10 +134,10 @@ class MPCOptions:
     bicycle's heading and steering; for ``w = (x_bar, u_bar)`` all of w but the position),
     never r_bar, so the artificial reference still follows the reference; an (nw,) diagonal
     or (nw, nw) PSD matrix weighs all of w; 0 switches it off (the paper's cost (5),
-    ``MPCOptions.PAPER``).  None (default): 0 for a wheeled model (``model.speed_input``
-    set), whose turning weight keeps it from swinging and which must be free to park facing
-    a new way, ``mpcc.control.ocp.STEADY_STATE_WEIGHT`` (0.1) for the other models
-    (``mpcc.control.ocp.default_steady_state_weight``; docs/motion_path.md)."""
+    ``MPCOptions.PAPER``).  None (default): 0 for a wheeled model (one with turning inputs,
+    ``model.turning_inputs``), whose turning weight keeps it from swinging and which must be
+    free to park facing a new way, ``mpcc.control.ocp.STEADY_STATE_WEIGHT`` (0.1) for the
+    other models (``mpcc.control.ocp.default_steady_state_weight``; docs/motion_path.md)."""
     forward_weight: float = 0.0
     """Weight w_f >= 0 of the reverse-driving cost ``w_f min(u_l[0], 0)^2`` at every stage l:
     for wheeled models, whose first input is the speed, it makes driving backwards dearer
