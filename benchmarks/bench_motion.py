@@ -11,7 +11,10 @@ model's speed, the steady-state continuity and the path cost):
 * ``unicycles``: 6 unicycles, unit square, uniform, 100;
 * ``pentagon``: 8 differential-drive robots (a user model from ``Model.from_continuous``),
   pentagon with 5 m sides, two bumps, from one corner (``own_robot.py``), 400;
-* ``drag``: 8 drag double integrators in a regular hexagon with a bump, 150 (our own case).
+* ``drag``: 8 drag double integrators in a regular hexagon with a bump, 150 (our own case);
+* ``car``, ``agile-car``, ``lagged-unicycle``: 6 robots of a user model (``own_robot.py``: a car
+  with inputs (a, steering rate), wheelbase 0.3 / 0.1; a unicycle whose speed follows a
+  speed command with a lag), regular hexagon of radius 2 m, one bump, from one corner, 300.
 
 Per run (:meth:`mpcc.FleetResult.motion_summary`): reversals per robot (min-max), path over
 speed-limited Lloyd's (min-max), end distance to the centroids, H over its Lloyd fixed
@@ -81,6 +84,14 @@ def _pentagon():
     return model, x0, region, density, options, {}, 400
 
 
+def _own(name):
+    """A user-model case of ``own_robot.py`` (``car``, ``agile-car``, ``lagged-unicycle``), 300 iterations."""
+    from own_robot import case
+
+    region, density, model, x0, options = case(name)
+    return model, x0, region, density, options, {}, 300
+
+
 def _drag():
     region = mpcc.ConvexPolygon.regular(6, 1.0)
     density = mpcc.GaussianMixture([[0.3, 0.2]], [0.1 * np.eye(2)], [1.0])
@@ -90,7 +101,8 @@ def _drag():
 
 
 CASES = {"paper": _paper, "hexagon": _hexagon, "hotspot": _hotspot, "unicycles": _unicycles,
-         "pentagon": _pentagon, "drag": _drag}
+         "pentagon": _pentagon, "drag": _drag, "car": lambda: _own("car"), "agile-car": lambda: _own("agile-car"),
+         "lagged-unicycle": lambda: _own("lagged-unicycle")}
 
 
 def measure(name, options=None, iterations=None, run=None):

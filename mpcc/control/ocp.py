@@ -39,6 +39,8 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .turning import drive_inputs
+
 _BOUND_TOL = 1e-12
 
 
@@ -399,20 +401,21 @@ def _rate_cost(pb, u, v):
 
 
 TURN_WEIGHT = 0.003
-"""Default stage weight of a wheeled model's turning inputs (all but ``speed_input``)."""
+"""Default stage weight of a model's turning inputs (``model.turning_inputs``)."""
 
 STEADY_STATE_WEIGHT = 0.1
-"""Default weight S of the steady-state continuity cost for a model without ``speed_input``."""
+"""Default weight S of the steady-state continuity cost for a model without turning inputs."""
 
 
 def default_steady_state_weight(model):
     """The default S of ``MPCOptions.steady_state_weight``: 0 for a wheeled model, else 0.1.
 
-    A wheeled model (``model.speed_input`` set) has the turning weight of
+    A wheeled model (one with turning inputs, ``model.turning_inputs``: the Bicycle, the
+    Unicycle, a user's differential drive or car) has the turning weight of
     :func:`default_input_weight` to keep it from swinging to and fro; a continuity cost on
     its free heading on top pins the heading it parks with, so that every small move of its
     reference sideways costs a parking manoeuvre (docs/motion_path.md).  The other models
-    keep ``STEADY_STATE_WEIGHT``.
+    (double integrators) keep ``STEADY_STATE_WEIGHT``.
 
     Parameters
     ----------
@@ -428,17 +431,19 @@ def default_steady_state_weight(model):
     >>> default_steady_state_weight(mpcc.Bicycle()), default_steady_state_weight(mpcc.DragDoubleIntegrator())
     (0.0, 0.1)
     """
-    return 0.0 if getattr(model, "speed_input", None) is not None else STEADY_STATE_WEIGHT
+    return 0.0 if tuple(getattr(model, "turning_inputs", ())) else STEADY_STATE_WEIGHT
 
 
 def default_input_weight(model):
-    """The default R of (5): 0.1 on every input, ``TURN_WEIGHT`` on a wheeled model's turning inputs.
+    """The default R of (5): 0.1 on every input, ``TURN_WEIGHT`` on the model's turning inputs.
 
-    A wheeled model (``model.speed_input`` set: the Bicycle's steering rate, the Unicycle's
-    yaw rate) turns by its other inputs.  With 0.1 on them turning costs more than driving,
-    and near their references the robots hold their steering and swing to and fro on its
-    circle instead of turning to face the reference (docs/motion_path.md); 0.003 prices a
-    turn below the drive it saves.
+    A turning input (``model.turning_inputs``: the Bicycle's steering rate, the Unicycle's
+    yaw rate, the yaw rate of a user's differential drive; :mod:`mpcc.control.turning`)
+    moves the robot only while it drives, and a turn of O(1) rad is needed whatever the
+    distance to go.  With 0.1 on it turning costs more than driving, and near their
+    references the robots hold their heading or steering and swing to and fro instead of
+    turning to face the reference (docs/motion_path.md); 0.003 prices a turn below the
+    drive it saves.  A model without turning inputs (a double integrator) gets 0.1 I.
 
     Parameters
     ----------
@@ -449,9 +454,7 @@ def default_input_weight(model):
     (nu, nu) ndarray
     """
     w = np.full(model.nu, 0.1)
-    j = getattr(model, "speed_input", None)
-    if j is not None:
-        w[np.arange(model.nu) != j] = TURN_WEIGHT
+    w[list(getattr(model, "turning_inputs", ()))] = TURN_WEIGHT
     return np.diag(w)
 
 
@@ -481,9 +484,9 @@ def motion_weights(options, model):
     ----------
     options : MPCOptions
         Its ``input_rate_weight`` ((nu, nu), (nu,), a scalar times the input weight R, or
-        None: 10 R on ``model.speed_input``), ``steady_state_weight`` (a scalar on the free
-        steady-state variables s, or (nw, nw)/(nw,) on all of w; None:
-        :func:`default_steady_state_weight`), ``forward_weight`` and
+        None: 10 R on the drive inputs, :func:`mpcc.control.turning.drive_inputs`),
+        ``steady_state_weight`` (a scalar on the free steady-state variables s, or (nw, nw)/(nw,)
+        on all of w; None: :func:`default_steady_state_weight`), ``forward_weight`` and
         ``path_weight`` (None: ``target_weight / 100``).
     model : Model
 
@@ -498,9 +501,8 @@ def motion_weights(options, model):
     R = input_weight(options.R, model)
     R = np.diag(R) if R.ndim == 1 else R
     rate_value = options.input_rate_weight
-    if rate_value is None:        # the default: 10 R on a wheeled model's speed, else off
-        j = getattr(model, "speed_input", None)
-        rate_value = 0.0 if j is None else np.where(np.arange(nu) == j, 10.0 * np.diag(R), 0.0)
+    if rate_value is None:        # the default: 10 R on a wheeled model's drive inputs, else off
+        rate_value = np.where(np.isin(np.arange(nu), drive_inputs(model)), 10.0 * np.diag(R), 0.0)
     rate = _square(rate_value, nu, "input_rate_weight", scale=R)
     free = np.zeros(nw)
     free[model.n_pos:] = 1.0          # s of (r_bar, s); for w = (x_bar, u_bar), all but the position
