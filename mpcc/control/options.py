@@ -68,9 +68,10 @@ class MPCOptions:
     position (``C'C``), 0.01 on the other states."""
     R: object = None
     """Stage input weight, (nu, nu), its (nu,) diagonal or a scalar s (s I), symmetric PD.
-    None: 0.1 on every input, 0.003 on a wheeled model's turning inputs (all but
-    ``model.speed_input``: the Bicycle's steering rate, the Unicycle's yaw rate), so that
-    turning costs less than the drive it saves (``mpcc.control.ocp.default_input_weight``;
+    None: 0.1 on every input, 0.003 on the model's turning inputs (``model.turning_inputs``,
+    found from the dynamics: the Bicycle's steering rate, the Unicycle's yaw rate, a user
+    differential drive's yaw rate), so that turning costs less than the drive it saves
+    (``mpcc.control.ocp.default_input_weight``;
     ``MPCOptions.PAPER`` sets 0.1 I, the paper's)."""
     target_weight: float = 100.0
     """Weight w_t >= 0 of the target cost l_t.  With the norm it must exceed the sensitivity
@@ -119,9 +120,10 @@ class MPCOptions:
     """Weight Rd of the input-rate cost ``sum_{l=0}^{N} |u_l - u_{l-1}|_Rd^2`` over the whole
     horizon, with u_{-1} the input applied at the previous step (a parameter of the problem;
     the first solve of a run, with no input applied yet, has no u_0 term) and u_N = u_bar.
-    None (default): 10 times R on the speed of a wheeled model
-    (``model.speed_input``: the Bicycle's and the Unicycle's v), off for the other models
-    (e.g. a user model from ``Model.from_continuous``, unless it declares ``speed_input``); a
+    None (default): 10 times R on the drive inputs of a wheeled model, one with turning
+    inputs (``mpcc.control.turning.drive_inputs``: ``model.speed_input``, the Bicycle's and
+    the Unicycle's v, else every input but ``model.turning_inputs``, e.g. the acceleration of
+    a user's differential drive), off for the other models (double integrators); a
     scalar multiplies R; an (nu,) diagonal or (nu, nu) PSD matrix is Rd itself; 0 switches it
     off (the paper's cost (5), ``MPCOptions.PAPER``).  With the turning weight of ``R`` it stops
     the bicycles' back-and-forth (docs/motion.md)."""
@@ -132,10 +134,10 @@ class MPCOptions:
     bicycle's heading and steering; for ``w = (x_bar, u_bar)`` all of w but the position),
     never r_bar, so the artificial reference still follows the reference; an (nw,) diagonal
     or (nw, nw) PSD matrix weighs all of w; 0 switches it off (the paper's cost (5),
-    ``MPCOptions.PAPER``).  None (default): 0 for a wheeled model (``model.speed_input``
-    set), whose turning weight keeps it from swinging and which must be free to park facing
-    a new way, ``mpcc.control.ocp.STEADY_STATE_WEIGHT`` (0.1) for the other models
-    (``mpcc.control.ocp.default_steady_state_weight``; docs/motion_path.md)."""
+    ``MPCOptions.PAPER``).  None (default): 0 for a wheeled model (one with turning inputs,
+    ``model.turning_inputs``), whose turning weight keeps it from swinging and which must be
+    free to park facing a new way, ``mpcc.control.ocp.STEADY_STATE_WEIGHT`` (0.1) for the
+    other models (``mpcc.control.ocp.default_steady_state_weight``; docs/motion_path.md)."""
     forward_weight: float = 0.0
     """Weight w_f >= 0 of the reverse-driving cost ``w_f min(u_l[0], 0)^2`` at every stage l:
     for wheeled models, whose first input is the speed, it makes driving backwards dearer
