@@ -129,9 +129,12 @@ def test_eq6_residual_random_linear_systems(seed, fraction):
     ti = mpcc.terminal_ingredients(f, np.zeros(3), np.zeros(2), Q, np.eye(2), u_bounds=(-np.ones(2), np.ones(2)),
                                    c=fraction * probe.c_max, verify=False, samples=30)
     assert eq6_residual(ti) < 1e-9
-    # a linear model has Phi = 0: step 4 cannot shrink the set below alpha_1
+    # a linear model has Phi = 0: step 4 cannot shrink the set below alpha_1; c1 and c2 are
+    # sampled bounds of Phi weighted by P, so their rounding grows with |P| (seed=1370,
+    # fraction=0.5: |P| = 691, c1 = 3.6e-11)
     assert ti.alpha == min(ti.alpha_input, ti.alpha_input_closed_form)
-    assert abs(ti.c1) < 1e-12 and abs(ti.c2) < 1e-12
+    scale = 1e-12 * max(1.0, np.linalg.norm(ti.P, 2))
+    assert abs(ti.c1) < scale and abs(ti.c2) < scale
 
 
 # ------------------------------------------------------------------ step 3
