@@ -21,8 +21,9 @@ speed-limited Lloyd's (min-max), end distance to the centroids, H over its Lloyd
 point, iterations to 1 % of the final H against speed-limited Lloyd's, time-averaged H over
 Lloyd's, wall time, solver failures and whether Proposition 1's check holds.
 
-``python benchmarks/bench_motion.py [--cases paper,hexagon,...] [--quick]`` prints one JSON
-line per run; ``run(quick)`` is what ``python -m mpcc bench`` calls (quick: the paper case
+``python benchmarks/bench_motion.py [--cases paper,hexagon,...] [--settings before,after,fixed-point]``
+prints one JSON line per run (``fixed-point``: the defaults with ``reference_update="fixed-point"``,
+static cases only); ``run(quick)`` is what ``python -m mpcc bench`` calls (quick: the paper case
 and short runs of two more).  Wall times are of one run on a shared machine.
 """
 
@@ -49,6 +50,13 @@ BEFORE = dict(mpcc.MPCOptions.PAPER)
 """No motion term: the paper's cost (5), the defaults before issue 19."""
 AFTER = {}
 """The defaults: the motion terms of issue 19."""
+
+END_H_RATIO = 1.005
+"""Issue 19's end game: H within 0.5 % of the Lloyd fixed point reached from the final positions."""
+
+RUN_SETTINGS = {"fixed-point": {"reference_update": "fixed-point"}}
+"""Settings of the run rather than of the MPC: the defaults with Lloyd's fixed point tracked
+(``reference_update="fixed-point"``, static densities only)."""
 
 TARGETS = {"paper_H_ratio": 1.002, "paper_wall_ratio": 1.2, "static_reversals": 3, "static_path_ratio": 1.3,
            "moving_reversals_per_60": 5, "moving_cost_ratio": 1.1}
@@ -181,7 +189,7 @@ def paper_wall_ratio(repeats=3, iterations=100):
 
 
 def run(quick=False, cases=None):
-    """Before and after on every case (quick: paper, and 60 iterations of hexagon and hotspot).
+    """Before, after and (static cases) fixed-point on every case (quick: paper, 60 iterations of hexagon and hotspot).
 
     Returns
     -------
@@ -196,7 +204,12 @@ def run(quick=False, cases=None):
             row = measure(name, opts, K)
             row["setting"] = label
             runs.append(row)
+        if row["proposition1"] is not None:                 # a static case: the rule "fixed-point" too
+            row = measure(name, AFTER, K, RUN_SETTINGS["fixed-point"])
+            row["setting"] = "fixed-point"
+            runs.append(row)
     after = {r["case"]: r for r in runs if r["setting"] == "after"}
+    fixed = [r for r in runs if r["setting"] == "fixed-point"]
     before = {r["case"]: r for r in runs if r["setting"] == "before"}
     static = [r for r in after.values() if r["proposition1"] is not None]
     targets = {}
@@ -213,6 +226,12 @@ def run(quick=False, cases=None):
         worst = max(r["path_ratio"][1] for r in static)
         targets["static_path_ratio"] = {"value": worst, "target": TARGETS["static_path_ratio"],
                                         "met": worst <= TARGETS["static_path_ratio"]}
+    if fixed:
+        worst = max(r["path_ratio"][1] for r in fixed)
+        targets["fixed_point_static_path_ratio"] = {"value": worst, "target": TARGETS["static_path_ratio"],
+                                                    "met": worst <= TARGETS["static_path_ratio"]}
+        worst = max(r["H_over_fixed_point"] for r in fixed)
+        targets["fixed_point_end_H_ratio"] = {"value": worst, "target": END_H_RATIO, "met": worst <= END_H_RATIO}
     if "hotspot" in after:
         h = after["hotspot"]
         targets["moving_reversals_per_60"] = {"value": h["reversals_per_60"],
@@ -239,7 +258,10 @@ def main():
                 "after-centroids": dict(AFTER, reference_update="centroids")}
     for name in args.cases.split(","):
         for label in args.settings.split(","):
-            row = measure(name, settings[label], args.iterations, json.loads(args.run_options))
+            run = dict(json.loads(args.run_options), **RUN_SETTINGS.get(label, {}))
+            if label in RUN_SETTINGS and isinstance(CASES[name]()[3], mpcc.TimeVaryingDensity):
+                continue                                   # a static-density rule
+            row = measure(name, settings.get(label, AFTER), args.iterations, run)
             row["setting"] = label
             print(json.dumps(row), flush=True)
 

@@ -88,7 +88,9 @@ def check_proposition1(T, positions=None, region=None, density=None, iterations=
     it (the arrival update of that gate), which is the documented relaxation of
     that gate.  The last instant has no successor and is not checked.  The centroids
     are the run's own (``result.centroids``), recomputed and compared when
-    ``density`` is given (or the run was uniform).
+    ``density`` is given (or the run was uniform).  The references at the instants
+    must be those centroids, except for a run of ``reference_update="fixed-point"``,
+    whose robots track Lloyd's fixed point while its gate checks the centroids.
 
     Parameters
     ----------
@@ -204,7 +206,9 @@ def _check_fleet_result(result, density, tol, gate_slack):
         if worst > 1e-9 * D:
             message = f"the run's stored centroids differ from recomputed ones by {worst:.3g}; "
     refs = np.asarray(result.references, dtype=float)
-    mismatch = [int(t) for t in instants if np.max(np.abs(refs[t] - cents[t])) > 1e-9 * D]
+    # the rule "fixed-point" tracks Lloyd's fixed point; its gate is on the centroids all the same
+    tracked_centroids = md.get("reference_update") != "fixed-point"
+    mismatch = [int(t) for t in instants if tracked_centroids and np.max(np.abs(refs[t] - cents[t])) > 1e-9 * D]
     if mismatch:
         message += f"references differ from the centroids at update instants {mismatch[:5]}; "
     slack = tol * D

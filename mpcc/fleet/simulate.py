@@ -262,8 +262,16 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         Seconds per iteration for a time-varying density.  Default: the models'
         sampling time (``model.dt``, else ``model.Ts``); required for a
         TimeVaryingDensity when the models have none.  Unused for a static Φ.
-    reference_update : {"gate", "centroids", "predicted"} or callable, optional
+    reference_update : {"gate", "centroids", "predicted", "fixed-point"} or callable, optional
         ``"gate"``: lines 8-10 of Algorithm 1 (the default for a static Φ).
+        ``"fixed-point"`` (static Φ): the same gate on the centroids decides the
+        updates and records the errors, but each robot tracks where Lloyd's
+        algorithm ends from the fleet's positions at the update (a centroidal
+        configuration, :class:`mpcc.fleet.fixed_point.FixedPointReferences`), so
+        that vehicles drive there in one go instead of parking anew at every
+        centroid; Proposition 1's conditions still hold at every update
+        (``references`` records the tracked points; docs/motion_path.md).  Not with
+        ``checkpoint`` or ``learning`` (ValueError).
         ``"centroids"``: the references move to the current centroids
         ``c_i(p(k), t_k)`` at every iterate.  ``"predicted"`` (the default for a
         TimeVaryingDensity): at every iterate the references are the centroids the
@@ -343,6 +351,9 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
                        max_cell_rows=max_cell_rows, dt=dt, reference_update=reference_update,
                        execution=execution, controller_factory=controller_factory,
                        checkpoint_every=checkpoint_every, callback=callback, lookahead=lookahead)
+    if checkpoint is not None and run.reference_update == "fixed-point":
+        raise ValueError("checkpoint= does not support reference_update='fixed-point' yet (the gate's "
+                         "centroids of that rule are not saved); use the default 'gate'")
     record_predictions = bool(record_predictions)
     md = _metadata(setup, run, density, seed, optimal_cost)
     if learner is not None:
@@ -353,7 +364,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
     agents = _agents(setup, run, controller_factory)
     coverage = _coverage(setup, density, run) if learner is None else learner.coverage
     refs = _References(run.reference_update, run.settle, setup.gate_tol, run.dt, learner,
-                       predictor=_predictor(setup, density, run))
+                       predictor=_predictor(setup, density, run), fixed_point=_fixed_point(setup, density, run))
     start = _begin(rec, agents, setup, checkpoint, coverage, refs)
     fleet = _fleet(agents, setup, run, start, controller_factory)
 
@@ -564,13 +575,17 @@ class _References:
     ``"gate"``: the paper's gate (a robot within ``settle`` of its reference never
     blocks an update, the documented relaxation); ``"centroids"``: the references
     follow the centroids at every iterate; ``"predicted"``: the references follow
-    ``predictor(k, p)`` at every iterate; a callable: a planned schedule.
+    ``predictor(k, p)`` at every iterate; ``"fixed-point"``: the gate on the centroids
+    (``gate_r``, the centroids of the last update), the references Lloyd's fixed point
+    from the positions (``fixed_point``); a callable: a planned schedule.
     """
 
-    def __init__(self, rule, settle, gate_tol, dt, learner=None, predictor=None):
+    def __init__(self, rule, settle, gate_tol, dt, learner=None, predictor=None, fixed_point=None):
         self.rule, self.settle, self.gate_tol, self.dt = rule, settle, gate_tol, dt
         self.learner = learner   # a LearningRun: its targets replace the centroids, its freeze brings the gate
         self.predictor = predictor
+        self.fixed_point = fixed_point   # "fixed-point": the MPC tracks z, the gate checks the centroids
+        self.gate_r, self.since = None, 0
 
     def initial(self, p0, c0):
         """(r, e) of line 1."""
@@ -579,7 +594,11 @@ class _References:
             r = self.predictor(0, p0)
         if self.learner is not None:
             r = self.learner.targets(0, p0, c0)
-        return r, np.linalg.norm(p0 - r, axis=1)
+        e = np.linalg.norm(p0 - r, axis=1)
+        if self.fixed_point is not None:
+            self.gate_r = np.array(c0, dtype=float)
+            r = self.fixed_point.target(p0)
+        return r, e
 
     def step(self, k, p, c, r, e):
         """(updated, r, e) after iteration k."""
@@ -589,7 +608,7 @@ class _References:
         if self.predictor is not None:                           # "predicted"
             r = self.predictor(k + 1, p)
             return True, r, np.linalg.norm(p - r, axis=1)
-        dist = np.linalg.norm(p - r, axis=1)
+        dist = np.linalg.norm(p - (r if self.gate_r is None else self.gate_r), axis=1)
         # the documented relaxation: a settled robot never blocks, and once every robot has
         # settled (arrived within its target cost's dead band) the references move on
         arrived = self.settle > 0 and bool(np.all(dist <= self.settle))
@@ -600,6 +619,12 @@ class _References:
         if updated:                                              # line 9
             r = c.copy() if self.learner is None else self.learner.targets(k + 1, p, c)
             e = np.linalg.norm(p - r, axis=1)
+        if self.fixed_point is not None:
+            self.since = 0 if updated else self.since + 1
+            if updated:
+                self.gate_r, r = r, self.fixed_point.target(p)
+            elif self.fixed_point.stalled(self.since, p, r, max(self.settle, self.gate_tol)):
+                r = self.fixed_point.target(p)
         return updated, r, e
 
 
@@ -610,6 +635,15 @@ def _predictor(setup, density, run):
     from .prediction import PredictedReferences
 
     return PredictedReferences(setup.region, density, run.dt, setup.models, run.lookahead)
+
+
+def _fixed_point(setup, density, run):
+    """The rule ``"fixed-point"``'s :class:`.fixed_point.FixedPointReferences`, or None."""
+    if run.reference_update != "fixed-point":
+        return None
+    from .fixed_point import FixedPointReferences
+
+    return FixedPointReferences(setup.region, density)
 
 
 def _learner(learning, setup, density, reference_update, checkpoint):
@@ -701,8 +735,12 @@ def _time_options(density, models, dt, update):
 
     moving = isinstance(density, TimeVaryingDensity)
     update = ("predicted" if moving else "gate") if update is None else update
-    if not callable(update) and update not in ("gate", "centroids", "predicted"):
-        raise ValueError(f"reference_update must be 'gate', 'centroids', 'predicted' or a callable, got {update!r}")
+    if not callable(update) and update not in ("gate", "centroids", "predicted", "fixed-point"):
+        raise ValueError("reference_update must be 'gate', 'centroids', 'predicted', 'fixed-point' or a callable, "
+                         f"got {update!r}")
+    if moving and update == "fixed-point":
+        raise ValueError("reference_update='fixed-point' needs a static density (Lloyd's fixed point of a "
+                         "moving one moves); use 'predicted' for a TimeVaryingDensity")
     timed = moving or update == "predicted"
     if dt is None:
         steps = {getattr(m, "dt", None) or getattr(m, "Ts", None) for m in models}

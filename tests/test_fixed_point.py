@@ -1,0 +1,81 @@
+"""The reference rule "fixed-point" (issue 19, the end game): Lloyd's fixed point tracked, the gate on the centroids."""
+
+import numpy as np
+import pytest
+
+import mpcc
+from mpcc.fleet.fixed_point import FixedPointReferences
+
+SQUARE = mpcc.ConvexPolygon.box(0.0, 0.0, 1.0, 1.0)
+
+
+@pytest.mark.parametrize("region, density", [
+    (SQUARE, None),
+    (mpcc.ConvexPolygon([[0, 0], [2, 0], [2.5, 1.2], [1, 2], [-0.3, 1]]),
+     lambda q: np.exp(-4 * ((q[:, 0] - 1.5) ** 2 + (q[:, 1] - 0.8) ** 2))),
+])
+def test_the_target_is_a_centroidal_configuration(region, density):
+    rng = np.random.default_rng(3)
+    p = region.vertices.mean(axis=0) + 0.1 * rng.uniform(-1, 1, (5, 2))
+    z = FixedPointReferences(region, density, iterations=400, tol=1e-7).target(p)
+    c = mpcc.centroids(z, region, density)
+    assert np.max(np.linalg.norm(c - z, axis=1)) <= 1e-5 * region.diameter
+    # Lloyd descends: H at z is below H at the start
+    assert mpcc.coverage_cost(z, region, density) < mpcc.coverage_cost(p, region, density)
+
+
+def test_stalled_waits_for_patience_and_a_robot_away():
+    fp = FixedPointReferences(SQUARE, None, patience=5)
+    p, r = np.zeros((2, 2)), np.array([[0.0, 0.0], [0.1, 0.0]])
+    assert [fp.stalled(k, p, r, 0.01) for k in range(11)] == [k in (5, 10) for k in range(11)]
+    assert not fp.stalled(5, p, p, 0.01)                    # every robot at its reference: nothing to do
+
+
+@pytest.fixture(scope="module")
+def paper_run():
+    s = mpcc.paper_setup()
+    return s, mpcc.simulate_mpcc(s.model, s.x0, s.region, s.density, iterations=100, progress=False,
+                                 mpc_options=s.mpc_options, reference_update="fixed-point")
+
+
+def test_the_paper_fleet_drives_to_the_grid_in_one_go(paper_run):
+    s, res = paper_run
+    assert res.costs[-1] <= 1.002 * s.optimal_cost
+    grid = np.asarray(s.optimal_positions)
+    d = np.linalg.norm(res.positions[-1][:, None] - grid[None], axis=2).min(axis=1)
+    assert d.max() <= 1e-3
+    report = mpcc.check_proposition1(res)
+    assert report.holds, report.message
+    m = res.motion_summary()
+    assert m["max_reversals"] <= 3 and m["max_path_ratio"] <= 1.3
+    assert m["cost_ratio_to_fixed_point"] <= 1.005 and m["max_distance_to_centroid"] <= 0.01 * s.region.diameter
+    # the references are Lloyd's fixed point, not the centroids of the start
+    assert np.max(np.abs(res.references[0] - res.centroids[0])) > 0.05
+    assert res.metadata["reference_update"] == "fixed-point"
+    assert np.max(res.state_violation) == 0.0 and np.max(res.input_violation) == 0.0
+
+
+def test_the_gate_still_checks_the_centroids():
+    """A gate update under the rule satisfies Proposition 1's conditions on the centroids."""
+    s = mpcc.paper_setup()
+    x0 = s.x0.copy()
+    x0[:, :2] = [[0.3, 0.3], [0.7, 0.3], [0.3, 0.7], [0.7, 0.7]]     # near the grid: the gate opens
+    res = mpcc.simulate_mpcc(s.model, x0, s.region, iterations=30, progress=False,
+                             mpc_options=s.mpc_options, reference_update="fixed-point")
+    assert res.updated.sum() >= 1
+    report = mpcc.check_proposition1(res)
+    assert report.holds, report.message
+    assert np.all(report.dist_T <= report.dist_p + 1e-9)
+
+
+def test_refused_combinations_say_why():
+    s = mpcc.paper_setup()
+    moving = mpcc.experiments.hotspot_density("crossing")
+    with pytest.raises(ValueError, match="static density"):
+        mpcc.simulate_mpcc(s.model, s.x0, s.region, moving, iterations=2, progress=False,
+                           reference_update="fixed-point")
+    with pytest.raises(ValueError, match="checkpoint"):
+        mpcc.simulate_mpcc(s.model, s.x0, s.region, iterations=2, progress=False,
+                           reference_update="fixed-point", checkpoint="/nonexistent/run.npz")
+    with pytest.raises(ValueError, match="'fixed-point'"):
+        mpcc.simulate_mpcc(s.model, s.x0, s.region, iterations=2, progress=False, reference_update="fixedpoint")
