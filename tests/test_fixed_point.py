@@ -79,3 +79,16 @@ def test_refused_combinations_say_why():
                            reference_update="fixed-point", checkpoint="/nonexistent/run.npz")
     with pytest.raises(ValueError, match="'fixed-point'"):
         mpcc.simulate_mpcc(s.model, s.x0, s.region, iterations=2, progress=False, reference_update="fixedpoint")
+
+
+def test_a_run_spec_takes_the_rule():
+    from mpcc.experiments.spec import SpecError
+
+    def spec(rule):
+        return mpcc.RunSpec.from_dict({"region": {"box": [0, 0, 1, 1]},
+                                       "fleet": {"model": "Bicycle", "robots": 2, "seed": 0},
+                                       "run": {"iterations": 2, "reference_update": rule}})
+
+    assert spec("fixed-point").run_options["reference_update"] == "fixed-point"
+    with pytest.raises(SpecError, match="'fixed-point'"):
+        spec("lloyd")

@@ -123,7 +123,7 @@ def test_validation():
         mpcc.simulate_mpcc(model, x0, SQ, PHI, iterations=1, progress=False, lookahead=-1)
     with pytest.raises(TypeError, match="lookahead"):
         mpcc.simulate_mpcc(model, x0, SQ, PHI, iterations=1, progress=False, lookahead=2.5)
-    with pytest.raises(ValueError, match="reference_update must be 'gate', 'centroids', 'predicted'"):
+    with pytest.raises(ValueError, match="reference_update must be one of 'gate', 'centroids', 'predicted'"):
         mpcc.simulate_mpcc(model, x0, SQ, PHI, iterations=1, progress=False, reference_update="ahead")
     with pytest.raises(ValueError, match="learning= sets the references itself"):
         mpcc.simulate_mpcc(model, x0, SQ, iterations=1, progress=False, reference_update="predicted",

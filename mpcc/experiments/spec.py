@@ -319,10 +319,12 @@ def _check_run(table, run):
     for key in ("dt",):
         if out.get(key) is not None:
             out[key] = _number(out[key], f"run.{key}", run, minimum=0, strict=True)
-    if out.get("reference_update") is not None and \
-            out["reference_update"] not in ("gate", "centroids", "predicted"):
-        raise SpecError(f"{_where('run.reference_update', run)}: must be 'gate', 'centroids' or 'predicted', "
-                        f"got {out['reference_update']!r}")
+    if out.get("reference_update") is not None:
+        from ..fleet.simulate import REFERENCE_UPDATES
+
+        if out["reference_update"] not in REFERENCE_UPDATES:
+            raise SpecError(f"{_where('run.reference_update', run)}: must be one of "
+                            f"{', '.join(map(repr, REFERENCE_UPDATES))}, got {out['reference_update']!r}")
     if out.get("execution") is not None:
         _execution(out["execution"], run)
     if "record_predictions" in out and not isinstance(out["record_predictions"], bool):

@@ -9,6 +9,7 @@
 - :mod:`.safety`: buffered cells and safe fallbacks (``safety_radius``);
 - :mod:`.simulate`: :func:`simulate_mpcc`, the orchestrator;
 - :mod:`.prediction`: the reference rule ``"predicted"`` for a moving density;
+- :mod:`.fixed_point`: the reference rule ``"fixed-point"`` (Lloyd's fixed point tracked);
 - :mod:`.learning`: :class:`ActiveLearning`, coverage of a density learned while covering;
 - :mod:`.recorder`: the arrays of a run while it runs;
 - :mod:`.result`: :class:`FleetResult`;

@@ -162,6 +162,9 @@ def prepare(model, x0, region, density=None, iterations=100, horizon=None, backe
                       options=opts, iterations=iterations, gate_tol=gate_tol)
 
 
+REFERENCE_UPDATES = ("gate", "centroids", "predicted", "fixed-point")
+"""The named rules of ``simulate_mpcc(reference_update=...)`` (a callable is the other kind)."""
+
 def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None, backend=None, *,
                   mpc_options=None, robot_options=None, gate_tol=None, callback=None,
                   record_predictions=True, optimal_cost=None, execution=None, parallel=None, workers=None,
@@ -735,9 +738,9 @@ def _time_options(density, models, dt, update):
 
     moving = isinstance(density, TimeVaryingDensity)
     update = ("predicted" if moving else "gate") if update is None else update
-    if not callable(update) and update not in ("gate", "centroids", "predicted", "fixed-point"):
-        raise ValueError("reference_update must be 'gate', 'centroids', 'predicted', 'fixed-point' or a callable, "
-                         f"got {update!r}")
+    if not callable(update) and update not in REFERENCE_UPDATES:
+        raise ValueError(f"reference_update must be one of {', '.join(map(repr, REFERENCE_UPDATES))} or a "
+                         f"callable, got {update!r}")
     if moving and update == "fixed-point":
         raise ValueError("reference_update='fixed-point' needs a static density (Lloyd's fixed point of a "
                          "moving one moves); use 'predicted' for a TimeVaryingDensity")
