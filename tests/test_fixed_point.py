@@ -2,6 +2,8 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import mpcc
 from mpcc.fleet.fixed_point import FixedPointReferences
@@ -92,3 +94,22 @@ def test_a_run_spec_takes_the_rule():
     assert spec("fixed-point").run_options["reference_update"] == "fixed-point"
     with pytest.raises(SpecError, match="'fixed-point'"):
         spec("lloyd")
+
+
+@settings(max_examples=15, deadline=None)
+@given(n=st.integers(3, 8), radius=st.floats(0.3, 5.0), rotation=st.floats(0, 6.3), robots=st.integers(2, 9),
+       seed=st.integers(0, 2 ** 16))
+def test_the_target_descends_to_lloyds_end_on_random_regions(n, radius, rotation, robots, seed):
+    region = mpcc.ConvexPolygon.regular(n, radius, rotation=rotation)
+    p = region.sample(robots, seed=seed)
+    fp = FixedPointReferences(region, None)
+    z = fp.target(p)
+    assert region.contains(z, tol=1e-9).all()
+    assert mpcc.coverage_cost(z, region) <= mpcc.coverage_cost(p, region) + 1e-12
+    # Lloyd's end: either no robot moves by more than tol D in one more step, or the iteration cap
+    ref = mpcc.lloyd(p, region, iterations=fp.iterations, tol=fp.tol)
+    np.testing.assert_array_equal(z, ref.positions[-1])
+    if ref.iterations < fp.iterations:                     # stopped by the tolerance: centroidal to it
+        assert ref.converged
+        last = np.linalg.norm(ref.positions[-1] - ref.positions[-2], axis=1).max()
+        assert last <= fp.tol * region.diameter
