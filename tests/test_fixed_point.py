@@ -113,3 +113,22 @@ def test_the_target_descends_to_lloyds_end_on_random_regions(n, radius, rotation
         assert ref.converged
         last = np.linalg.norm(ref.positions[-1] - ref.positions[-2], axis=1).max()
         assert last <= fp.tol * region.diameter
+
+
+@pytest.mark.parametrize("label, kwargs", [
+    ("ipopt", {"backend": "ipopt"}),
+    ("rti", {"backend": "rti"}),
+    ("safety radius", {"safety_radius": 0.02}),
+    ("worker processes", {"execution": mpcc.Execution("processes", workers=2)}),
+    ("heterogeneous", {"model": [mpcc.Bicycle(), mpcc.Bicycle(v_max=0.5)] * 2}),
+])
+def test_the_rule_composes(label, kwargs):
+    s = mpcc.paper_setup()
+    kwargs = dict(kwargs)
+    model = kwargs.pop("model", s.model)
+    res = mpcc.simulate_mpcc(model, s.x0, s.region, s.density, iterations=40, progress=False,
+                             mpc_options=s.mpc_options, reference_update="fixed-point", **kwargs)
+    assert res.success.all() and res.costs[-1] <= 1.002 * s.optimal_cost, label
+    assert mpcc.check_proposition1(res).holds
+    assert np.min(res.min_separation) >= 2 * kwargs.get("safety_radius", 0.0)
+    assert np.max(res.state_violation) == 0.0 and np.max(res.input_violation) == 0.0
