@@ -9,7 +9,7 @@ alternating the old checkout and this one (``PYTHONPATH`` selects the package; s
 interpreter, same CasADi), ``--rounds`` times with ``--repeats`` timed runs per child after
 one untimed warm-up run (imports, solver plugins).
 
-``python benchmarks/paper_wall_history.py [--old fd91640 | --old-path DIR] [--new-path DIR]
+``python benchmarks/paper_wall_history.py [--old fd91640 | --old-path DIR] [--new-path DIR] [--reference-update fixed-point]
 [--rounds 4] [--repeats 2]`` prints one JSON line per child run and a summary line: medians of the wall
 times, of the recorded solve times (``FleetResult.solve_times`` summed), their difference
 (Python, geometry, build, bookkeeping), solver iterations, H(100) x 24, the ratio of the
@@ -35,8 +35,12 @@ BEFORE_ISSUE_19 = "fd91640"
 """The commit before issue 19's work (the paper's cost, no motion terms)."""
 
 
-def child(repeats, iterations=100):
-    """Time ``repeats`` paper runs in this process (after a warm-up); one JSON line each."""
+def child(repeats, iterations=100, rule=None):
+    """Time ``repeats`` paper runs in this process (after a warm-up); one JSON line each.
+
+    ``rule``: a ``reference_update`` of ``simulate_mpcc`` on the paper's set-up instead of
+    ``reproduce_paper`` (the paper's gate).
+    """
     import time
     import warnings
 
@@ -46,7 +50,12 @@ def child(repeats, iterations=100):
     mpcc.reproduce_paper(iterations=2, progress=False)          # imports, solver plugins
     for _ in range(int(repeats)):
         t0 = time.perf_counter()
-        res = mpcc.reproduce_paper(iterations=iterations, progress=False)
+        if rule is None:
+            res = mpcc.reproduce_paper(iterations=iterations, progress=False)
+        else:
+            s = mpcc.paper_setup()
+            res = mpcc.simulate_mpcc(s.model, s.x0, s.region, s.density, iterations=iterations, progress=False,
+                                     mpc_options=s.mpc_options, reference_update=rule)
         wall = time.perf_counter() - t0
         print(json.dumps({"package": os.path.dirname(mpcc.__file__), "wall_s": wall,
                           "solve_s": float(np.sum(res.solve_times)),
@@ -55,15 +64,15 @@ def child(repeats, iterations=100):
                           "H_times_24": float(res.costs[-1]) * 24}), flush=True)
 
 
-def _run_child(path, repeats, iterations):
+def _run_child(path, repeats, iterations, rule=None):
     env = dict(os.environ, PYTHONPATH=path, OMP_NUM_THREADS=os.environ.get("OMP_NUM_THREADS", "1"))
     out = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", str(repeats),
-                          "--iterations", str(iterations)], env=env, capture_output=True, text=True,
-                         check=True, cwd=tempfile.gettempdir())
+                          "--iterations", str(iterations)] + ([] if rule is None else ["--reference-update", rule]),
+                         env=env, capture_output=True, text=True, check=True, cwd=tempfile.gettempdir())
     return [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
 
 
-def compare(old_path, new_path=REPO, rounds=4, repeats=2, iterations=100):
+def compare(old_path, new_path=REPO, rounds=4, repeats=2, iterations=100, rule=None):
     """Alternate child runs of the old and the new checkout; the figures of both.
 
     Parameters
@@ -75,6 +84,8 @@ def compare(old_path, new_path=REPO, rounds=4, repeats=2, iterations=100):
     repeats : int
         Timed runs per child.
     iterations : int
+    rule : str, optional
+        ``reference_update`` of the new checkout's runs (None: ``reproduce_paper``, the gate).
 
     Returns
     -------
@@ -85,7 +96,7 @@ def compare(old_path, new_path=REPO, rounds=4, repeats=2, iterations=100):
     runs = {"old": [], "new": []}
     for _ in range(int(rounds)):
         for label, path in (("old", old_path), ("new", new_path)):
-            for row in _run_child(path, repeats, iterations):
+            for row in _run_child(path, repeats, iterations, rule if label == "new" else None):
                 row["label"] = label
                 runs[label].append(row)
                 print(json.dumps(row), flush=True)
@@ -111,20 +122,24 @@ def main():
     ap.add_argument("--rounds", type=int, default=4)
     ap.add_argument("--repeats", type=int, default=2)
     ap.add_argument("--iterations", type=int, default=100)
+    ap.add_argument("--reference-update", default=None,
+                    help="the new checkout's rule on the paper's set-up (e.g. fixed-point; default: reproduce_paper)")
     ap.add_argument("--child", type=int, default=None, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.child is not None:
-        child(args.child, args.iterations)
+        child(args.child, args.iterations, args.reference_update)
         return
     if args.old_path:
-        result = compare(args.old_path, args.new_path, args.rounds, args.repeats, args.iterations)
+        result = compare(args.old_path, args.new_path, args.rounds, args.repeats, args.iterations,
+                         args.reference_update)
     else:
         with tempfile.TemporaryDirectory() as tmp:
             old = os.path.join(tmp, "old")
             subprocess.run(["git", "-C", REPO, "worktree", "add", "--detach", old, args.old],
                            check=True, capture_output=True)
             try:
-                result = compare(old, args.new_path, args.rounds, args.repeats, args.iterations)
+                result = compare(old, args.new_path, args.rounds, args.repeats, args.iterations,
+                                 args.reference_update)
             finally:
                 subprocess.run(["git", "-C", REPO, "worktree", "remove", "--force", old], capture_output=True)
     print(json.dumps({"summary": result["summary"]}))
