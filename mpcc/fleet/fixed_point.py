@@ -9,10 +9,12 @@ iterated until no robot moves by more than ``tol * D`` (a centroidal Voronoi con
 to that tolerance).  ``z`` is computed at the start, at every gate update and, while the gate
 stays closed, every ``patience`` iterations in which a robot is still away from its reference.
 
-Why Proposition 1 still holds: the updates are the gate's, so conditions (1) and (2) hold at
-every update on the centroids, as :func:`mpcc.check_proposition1` checks; and when the gate
-no longer opens, the robots converge to a constant reference ``z``, which is centroidal.  The
-references recorded in the result are the tracked ``z``, not the centroids (docs/motion_path.md).
+What guarantees convergence: the updates the gate grants satisfy conditions (1) and (2) of
+Proposition 1 on the centroids, as :func:`mpcc.check_proposition1` checks, but the gate rarely
+opens (a robot driving straight to ``z_i`` soon moves away from the centroid it is compared
+with), so the argument is the tracking MPC's: with a constant reference the robots converge to
+it, and ``z`` is centroidal.  The references recorded in the result are the tracked ``z``, not
+the centroids (docs/motion_path.md, docs/theory.md).
 """
 
 from __future__ import annotations
@@ -64,13 +66,11 @@ class FixedPointReferences:
         self.iterations = check_count(iterations, "iterations", "iterations", 1)
         self.tol = check_tol(tol)
         self.patience = check_int(patience, "patience", 1)
-        self.computations = 0
 
     def target(self, positions):
         """``z``: Lloyd from ``positions`` ((M, 2)) to its fixed point, (M, 2) ndarray."""
         from ..coverage.cost import lloyd
 
-        self.computations += 1
         run = lloyd(positions, self.region, self.density, iterations=self.iterations, tol=self.tol)
         return np.array(run.positions[-1], dtype=float)
 
