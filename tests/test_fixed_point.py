@@ -37,7 +37,7 @@ def test_stalled_waits_for_patience_and_a_robot_away():
 def paper_run():
     s = mpcc.paper_setup()
     return s, mpcc.simulate_mpcc(s.model, s.x0, s.region, s.density, iterations=100, progress=False,
-                                 mpc_options=s.mpc_options, reference_update="fixed-point")
+                                 mpc_options=s.mpc_options)      # the default rule for a static density
 
 
 def test_the_paper_fleet_drives_to_the_grid_in_one_go(paper_run):
@@ -49,6 +49,7 @@ def test_the_paper_fleet_drives_to_the_grid_in_one_go(paper_run):
     report = mpcc.check_proposition1(res)
     assert report.holds, report.message
     m = res.motion_summary()
+    # measured: 0 reversals, paths 0.78-1.13 x speed-limited Lloyd's (docs/motion_path.md)
     assert m["max_reversals"] <= 3 and m["max_path_ratio"] <= 1.3
     assert m["cost_ratio_to_fixed_point"] <= 1.005 and m["max_distance_to_centroid"] <= 0.01 * s.region.diameter
     # the references are Lloyd's fixed point, not the centroids of the start
@@ -76,11 +77,23 @@ def test_refused_combinations_say_why():
     with pytest.raises(ValueError, match="static density"):
         mpcc.simulate_mpcc(s.model, s.x0, s.region, moving, iterations=2, progress=False,
                            reference_update="fixed-point")
-    with pytest.raises(ValueError, match="checkpoint"):
-        mpcc.simulate_mpcc(s.model, s.x0, s.region, iterations=2, progress=False,
-                           reference_update="fixed-point", checkpoint="/nonexistent/run.npz")
     with pytest.raises(ValueError, match="'fixed-point'"):
         mpcc.simulate_mpcc(s.model, s.x0, s.region, iterations=2, progress=False, reference_update="fixedpoint")
+
+
+def test_a_checkpointed_run_resumes_bit_for_bit(tmp_path):
+    # the rule's own state (the gate's centroids, iterations since the last update) is
+    # rebuilt from the saved iterates; the end must be the uninterrupted run's
+    s = mpcc.paper_setup(horizon=6)
+    kw = dict(horizon=6, backend="ipopt", progress=False, mpc_options=s.mpc_options,
+              reference_update="fixed-point")
+    whole = mpcc.simulate_mpcc(s.model, s.x0, s.region, iterations=30, **kw)
+    ck = tmp_path / "ck.npz"
+    mpcc.simulate_mpcc(s.model, s.x0, s.region, iterations=23, checkpoint=ck, checkpoint_every=1, **kw)
+    resumed = mpcc.simulate_mpcc(s.model, s.x0, s.region, iterations=30, checkpoint=ck, **kw)
+    assert resumed.metadata["resumed_from"] == 23
+    for name in ("states", "inputs", "references", "errors", "updated", "costs"):
+        assert np.array_equal(getattr(whole, name), getattr(resumed, name)), name
 
 
 def test_a_run_spec_takes_the_rule():
@@ -132,3 +145,30 @@ def test_the_rule_composes(label, kwargs):
     assert mpcc.check_proposition1(res).holds
     assert np.min(res.min_separation) >= 2 * kwargs.get("safety_radius", 0.0)
     assert np.max(res.state_violation) == 0.0 and np.max(res.input_violation) == 0.0
+
+
+def test_the_default_rule_drives_with_the_path_cost():
+    from mpcc.control.ocp import motion_weights
+    from mpcc.fleet.fixed_point import FIXED_POINT_PATH_WEIGHT
+
+    s = mpcc.paper_setup(horizon=6)
+
+    def run(**kw):
+        return mpcc.simulate_mpcc(s.model, s.x0, s.region, iterations=1, horizon=6, progress=False,
+                                  mpc_options=s.mpc_options.replace(**kw.pop("options", {})), **kw)
+
+    default = run()
+    assert default.metadata["reference_update"] == "fixed-point"
+    assert default.metadata["options"]["path_weight"] == s.mpc_options.target_weight * FIXED_POINT_PATH_WEIGHT
+    assert default.metadata["robot_options"] == [None] * 4      # still one options object for the fleet
+    # references that move every few steps, and the rti backend, get no path cost; a number is kept
+    assert run(reference_update="gate").metadata["options"]["path_weight"] == 0.0
+    assert run(backend="rti").metadata["options"]["path_weight"] == 0.0
+    assert run(options={"path_weight": 3.0}).metadata["options"]["path_weight"] == 3.0
+    moving = mpcc.experiments.hotspot_density("crossing")
+    res = mpcc.simulate_mpcc(s.model, s.x0, s.region, moving, iterations=1, horizon=6, progress=False)
+    assert res.metadata["reference_update"] == "predicted" and res.metadata["options"]["path_weight"] == 0.0
+    # a controller built directly has none either
+    assert motion_weights(mpcc.MPCOptions(), s.model)["path_weight"] == 0.0
+    with pytest.raises(ValueError, match="path_weight"):
+        mpcc.MPCOptions(path_weight="on")

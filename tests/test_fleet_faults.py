@@ -58,7 +58,8 @@ def test_partly_starved_solver_applies_shifted_plans(setup):
 
 
 def test_failures_in_one_robot_leave_the_others_alone(setup):
-    kw = dict(iterations=12, horizon=10, backend="ipopt", progress=False, mpc_options=setup.mpc_options)
+    kw = dict(iterations=12, horizon=10, backend="ipopt", progress=False, mpc_options=setup.mpc_options,
+              reference_update="gate")
     nominal = simulate_mpcc(setup.model, setup.x0, setup.region, **kw)
     injected = simulate_mpcc(setup.model, setup.x0, setup.region,
                              robot_options=[None, None, None, {"max_solver_iterations": 2}], **kw)

@@ -36,8 +36,10 @@ def setup():
 
 @pytest.fixture(scope="module")
 def run(setup):
+    # Algorithm 1 as the paper states it: the gate's references are the centroids
     return simulate_mpcc(setup.model, setup.x0, setup.region, iterations=K, horizon=N,
-                         backend="ipopt", progress=False, mpc_options=setup.mpc_options)
+                         backend="ipopt", progress=False, mpc_options=setup.mpc_options,
+                         reference_update="gate")
 
 
 def test_shapes(run):
@@ -148,7 +150,8 @@ def test_heterogeneous_fleet_shares_controllers(setup, monkeypatch):
 
 def test_parallel_map_gives_the_serial_result(run, setup):
     par = simulate_mpcc(setup.model, setup.x0, setup.region, iterations=K, horizon=N,
-                        backend="ipopt", progress=False, parallel=2, mpc_options=setup.mpc_options)
+                        backend="ipopt", progress=False, parallel=2, mpc_options=setup.mpc_options,
+                        reference_update="gate")
     np.testing.assert_array_equal(par.states, run.states)
     np.testing.assert_array_equal(par.references, run.references)
 

@@ -21,7 +21,7 @@ def run(iterations=15, **kw):
 
 @pytest.fixture(scope="module")
 def full():
-    return run(15)
+    return run(15, reference_update="gate")   # the paper's gate: the updates Proposition 1 checks
 
 
 def test_completed_run_says_so(full):
@@ -46,7 +46,7 @@ def test_callback_returning_true_stops(full):
         seen.append(k)
         return k == 4
 
-    res = run(15, callback=cb)
+    res = run(15, callback=cb, reference_update="gate")
     assert res.stop_reason == "callback" and res.iterations == 5 and seen == [0, 1, 2, 3, 4]
     # the same iterations as the uninterrupted run
     np.testing.assert_array_equal(res.states, full.states[:6])

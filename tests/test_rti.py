@@ -92,11 +92,12 @@ def test_a_plan_that_breaks_a_constraint_is_not_applied(mpc, solved, monkeypatch
     assert mpc.model.state_violation(nxt.x_pred).max() == 0.0
 
 
-@pytest.mark.parametrize("problem", ["defaults", "paper"])
+@pytest.mark.parametrize("problem", ["defaults", "paper", "gate"])
 def test_closed_loop_reaches_the_paper_optimum_safely(setup, problem):
     opts = dict(PAPER_MPC_OPTIONS, **(mpcc.MPCOptions.PAPER if problem == "paper" else {}))
+    rule = "gate" if problem == "gate" else None
     res = mpcc.simulate_mpcc(setup.model, setup.x0, setup.region, iterations=100, horizon=N,
-                             backend="rti", progress=False, mpc_options=opts)
+                             backend="rti", progress=False, mpc_options=opts, reference_update=rule)
     m = setup.model.with_region(setup.region)
     assert m.state_violation(res.states).max() == 0.0
     assert m.input_violation(res.inputs).max() == 0.0
@@ -112,10 +113,13 @@ def test_closed_loop_reaches_the_paper_optimum_safely(setup, problem):
     assert res.costs[-1] <= 1.002 * setup.optimal_cost
     if problem == "paper":
         assert d.max() <= 0.01
-    # most solves are real-time steps; the exact ones are those whose plan lagged (measured 39
-    # and 43 of 396)
+    # most solves are real-time steps; the exact ones are those whose plan lagged behind a
+    # reference that jumped: under the paper's gate (measured 39 and 43 of 396), hardly ever
+    # under the default rule "fixed-point", whose references stay put (measured 0)
     exact = sum("exact solve" in s for s in res.statuses[1:].ravel())
-    assert 0 < exact < 0.2 * res.statuses[1:].size
+    assert exact < 0.2 * res.statuses[1:].size
+    if rule == "gate":
+        assert exact > 0
 
 
 def test_workers_carry_the_sqp_iterate(setup):

@@ -18,10 +18,13 @@ from mpcc.__main__ import main
 from mpcc.experiments import sweep as sweep_module
 from mpcc.experiments.spec import RunSpec
 
+# IPOPT: the tests below compare whole tables exactly, and a fatrop solver's memory keeps
+# state between solves (a failed first solve of one run can make a later run's hang until
+# its time limit), so a reused fatrop controller need not repeat a fresh one bit for bit
 BASE = {
     "region": {"box": [0, 0, 1, 1]},
     "fleet": {"model": "Bicycle", "robots": 3, "seed": 0},
-    "run": {"iterations": 4, "horizon": 4, "norm_epsilon": 1e-3,
+    "run": {"iterations": 4, "horizon": 4, "norm_epsilon": 1e-3, "backend": "ipopt",
             "solver_options": {"ipopt.bound_relax_factor": 0.0}},
 }
 GRID = {"fleet.seed": [0, 1], "run.horizon": [4, 6]}
@@ -289,7 +292,7 @@ def test_cli_sweep(tmp_path, capsys, serial):
     path.write_text(
         '[base.region]\nbox = [0, 0, 1, 1]\n'
         '[base.fleet]\nmodel = "Bicycle"\nrobots = 3\nseed = 0\n'
-        '[base.run]\niterations = 4\nhorizon = 4\nnorm_epsilon = 1e-3\n'
+        '[base.run]\niterations = 4\nhorizon = 4\nnorm_epsilon = 1e-3\nbackend = "ipopt"\n'
         'solver_options = { "ipopt.bound_relax_factor" = 0.0 }\n'
         '[grid]\n"fleet.seed" = [0, 1]\n"run.horizon" = [4, 6]\n')
     out = tmp_path / "o"

@@ -126,7 +126,8 @@ def test_the_gate_moves_on_once_every_robot_has_arrived_and_proposition1_holds()
     # for bicycles some robot still creeps strictly closer, a plain gate update)
     options = mpcc.MPCOptions(horizon=10, target_tolerance=0.01, steady_state_weight=0.1)
     runs = {settle: mpcc.simulate_mpcc(mpcc.Bicycle(), x0, SQUARE, iterations=10, progress=False,
-                                       record_predictions=False, mpc_options=options, settle_radius=settle)
+                                       record_predictions=False, mpc_options=options, settle_radius=settle,
+                                       reference_update="gate")
             for settle in (None, 0.0)}
     model = mpcc.Bicycle().with_region(SQUARE)
     res = runs[None]

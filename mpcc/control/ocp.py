@@ -534,7 +534,8 @@ def motion_weights(options, model):
         None: 10 R on the drive inputs, :func:`mpcc.control.turning.drive_inputs`),
         ``steady_state_weight`` (a scalar on the free steady-state variables s, or (nw, nw)/(nw,)
         on all of w; None: :func:`default_steady_state_weight`), ``forward_weight`` and
-        ``path_weight`` (None: ``target_weight / 100``).
+        ``path_weight`` (None: ``target_weight / 100``; ``"auto"``: 0, what a controller
+        built outside :func:`mpcc.simulate_mpcc`'s rule ``"fixed-point"`` uses).
     model : Model
 
     Returns
@@ -561,6 +562,8 @@ def motion_weights(options, model):
         steady_value = default_steady_state_weight(model)
     steady = _square(steady_value, nw, "steady_state_weight", scale=np.diag(free))
     path = options.path_weight
+    if isinstance(path, str):     # "auto": resolved by simulate_mpcc for its rule; 0 elsewhere
+        path = 0.0
     path = float(options.target_weight) / 100.0 if path is None else float(path)
     return {"rate_weight": rate, "steady_weight": steady, "forward_weight": float(options.forward_weight),
             "path_weight": path}

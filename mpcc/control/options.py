@@ -142,16 +142,21 @@ class MPCOptions:
     """Weight w_f >= 0 of the reverse-driving cost ``w_f min(u_l[0], 0)^2`` at every stage l:
     for wheeled models, whose first input is the speed, it makes driving backwards dearer
     than forwards.  0 switches it off (leave it 0 for models whose first input is not a speed)."""
-    path_weight: object = 0.0
+    path_weight: object = "auto"
     """Weight w_p >= 0 of the path cost ``w_p sum_l (sqrt(|p_{l+1} - p_l|^2 + eps^2) - eps)``:
     the distance the plan drives (p = C x; eps = ``norm_epsilon``), for every model.  Zero
     at rest, hence at every steady state, so the tracking argument of problem (4) is
-    unchanged; it removes the slow back-and-forth around the reference, whose quadratic
-    costs are tiny, and leaves the robot where the target cost puts it (for the norm target
-    cost, linear in distance as well, keep ``w_p`` well below ``target_weight``).  Its
-    curvature at rest is ``w_p / eps``: much above ``target_weight / 100`` a wheeled robot at
-    rest facing across its reference becomes a strict local minimum and stays there
-    (docs/motion.md).  None: ``target_weight / 100``; 0 (default) switches it off."""
+    unchanged; it makes the plan drive the shorter way to its reference.  Linear in the
+    distance, it damps the last approach to a reference, so it suits a reference that stays
+    put until it is reached (:func:`mpcc.simulate_mpcc`'s rule ``"fixed-point"``) and not one
+    that moves by millimetres every few steps (the paper's gate), whose robots it makes
+    crawl.  ``"auto"`` (default): ``target_weight`` times
+    ``mpcc.fleet.fixed_point.FIXED_POINT_PATH_WEIGHT`` (1/10) in a
+    :func:`mpcc.simulate_mpcc` run with the rule ``"fixed-point"`` and a backend other than
+    ``"rti"``, else 0; None: ``target_weight / 100``; a number is w_p itself, 0 switches it
+    off.  Its curvature at rest is ``w_p / eps``: for a robot at rest facing across a
+    reference close by, standing still can become a strict local minimum
+    (docs/motion_path.md)."""
     max_solver_iterations: int = None
     """Iteration cap of every solver call (None: 300); small values inject faults."""
     solver_options: dict = None
@@ -183,7 +188,9 @@ class MPCOptions:
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
         check_real(self.forward_weight, "forward_weight", minimum=0.0)
-        if self.path_weight is not None:
+        if self.path_weight is not None and not (isinstance(self.path_weight, str) and self.path_weight == "auto"):
+            if isinstance(self.path_weight, str):
+                raise ValueError(f"path_weight must be 'auto', None or a weight >= 0, got {self.path_weight!r}")
             check_real(self.path_weight, "path_weight", minimum=0.0)
         for name in ("input_rate_weight", "steady_state_weight"):
             if getattr(self, name) is None:

@@ -113,8 +113,12 @@ heading bound |theta| <= pi then lets an applied state reach
 
 
 def reproduce_paper(iterations=PAPER_ITERATIONS, backend=None, max_solver_iterations=None,
-                    progress=True, checkpoint=None, horizon=20, checkpoint_every=10):
+                    progress=True, checkpoint=None, horizon=20, checkpoint_every=10,
+                    reference_update="gate"):
     """Run the Section 6 experiment (Algorithm 1, four bicycles, unit square).
+
+    The references are updated by the paper's gate (lines 8-10 of Algorithm 1), not by
+    :func:`mpcc.simulate_mpcc`'s default for a static density (``"fixed-point"``).
 
     Parameters
     ----------
@@ -134,6 +138,8 @@ def reproduce_paper(iterations=PAPER_ITERATIONS, backend=None, max_solver_iterat
         MPC horizon N (20).
     checkpoint_every : int
         Iterations between checkpoints (with ``checkpoint``).
+    reference_update : str, optional
+        The reference rule (``"gate"``, the paper's; any rule of :func:`mpcc.simulate_mpcc`).
 
     Returns
     -------
@@ -150,6 +156,7 @@ def reproduce_paper(iterations=PAPER_ITERATIONS, backend=None, max_solver_iterat
         setup.model, setup.x0, setup.region, density=setup.density, iterations=iterations,
         horizon=setup.horizon, backend=backend, progress=progress, checkpoint=checkpoint,
         checkpoint_every=checkpoint_every, optimal_cost=setup.optimal_cost, mpc_options=options,
+        reference_update=reference_update,
     )
     result.metadata["experiment"] = "Carron & Zeilinger (2020), Section 6"
     result.metadata["optimal_positions"] = setup.optimal_positions.tolist()

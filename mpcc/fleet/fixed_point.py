@@ -1,4 +1,4 @@
-"""The reference rule ``"fixed-point"`` of :func:`mpcc.simulate_mpcc` (static densities, issue 19).
+"""The reference rule ``"fixed-point"``, :func:`mpcc.simulate_mpcc`'s default for a static density.
 
 The paper's gate (lines 8-10 of Algorithm 1) still decides, on the centroids, when the fleet
 has made progress, and it records the same tracking errors; what changes is what each robot's
@@ -8,6 +8,8 @@ Lloyd's algorithm ends from the fleet's current positions: ``z = L^n(p)``, ``L(p
 iterated until no robot moves by more than ``tol * D`` (a centroidal Voronoi configuration
 to that tolerance).  ``z`` is computed at the start, at every gate update and, while the gate
 stays closed, every ``patience`` iterations in which a robot is still away from its reference.
+Under this rule the MPC's path cost is on (:func:`resolve_path_weight`): with a reference that
+stays put, driving the short way there is what the cost rewards.
 
 What guarantees convergence: the updates the gate grants satisfy conditions (1) and (2) of
 Proposition 1 on the centroids, as :func:`mpcc.check_proposition1` checks, but the gate rarely
@@ -23,7 +25,8 @@ import numpy as np
 
 from .._validate import check_count, check_int, check_tol
 
-__all__ = ["FIXED_POINT_ITERATIONS", "FIXED_POINT_PATIENCE", "FIXED_POINT_TOL", "FixedPointReferences"]
+__all__ = ["FIXED_POINT_ITERATIONS", "FIXED_POINT_PATH_WEIGHT", "FIXED_POINT_PATIENCE", "FIXED_POINT_TOL",
+           "FixedPointReferences", "resolve_path_weight"]
 
 FIXED_POINT_ITERATIONS = 100
 """Lloyd iterations at most per computation of the fixed point."""
@@ -33,6 +36,34 @@ FIXED_POINT_TOL = 1e-5
 
 FIXED_POINT_PATIENCE = 20
 """Iterations without a gate update after which the fixed point is computed anew."""
+
+FIXED_POINT_PATH_WEIGHT = 0.1
+"""``MPCOptions(path_weight="auto")`` under this rule: the path cost's weight over ``target_weight``."""
+
+
+def resolve_path_weight(options, rule):
+    """``options`` with ``path_weight="auto"`` replaced by its value under the reference rule ``rule``.
+
+    ``target_weight * FIXED_POINT_PATH_WEIGHT`` for the rule ``"fixed-point"`` (a reference
+    that stays put until reached: the path cost makes the robots drive the short way to it)
+    unless the backend is ``"rti"`` (whose fixed SQP steps do not reach the optimum with
+    it), else 0 (references that move every few steps, which the path cost's damping would
+    make the robots crawl after).  Other values are kept.
+
+    Parameters
+    ----------
+    options : MPCOptions
+    rule : str or callable
+        The run's resolved ``reference_update``.
+
+    Returns
+    -------
+    MPCOptions
+    """
+    if not (isinstance(options.path_weight, str) and options.path_weight == "auto"):
+        return options
+    on = rule == "fixed-point" and options.backend != "rti"
+    return options.replace(path_weight=float(options.target_weight) * FIXED_POINT_PATH_WEIGHT if on else 0.0)
 
 
 class FixedPointReferences:

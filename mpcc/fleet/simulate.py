@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import os
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -266,15 +266,17 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         sampling time (``model.dt``, else ``model.Ts``); required for a
         TimeVaryingDensity when the models have none.  Unused for a static Φ.
     reference_update : {"gate", "centroids", "predicted", "fixed-point"} or callable, optional
-        ``"gate"``: lines 8-10 of Algorithm 1 (the default for a static Φ).
-        ``"fixed-point"`` (static Φ): the same gate on the centroids decides the
-        updates and records the errors, but each robot tracks where Lloyd's
-        algorithm ends from the fleet's positions at the update (a centroidal
-        configuration, :class:`mpcc.fleet.fixed_point.FixedPointReferences`), so
-        that vehicles drive there in one go instead of parking anew at every
-        centroid; Proposition 1's conditions still hold at every update
-        (``references`` records the tracked points; docs/motion_path.md).  Not with
-        ``checkpoint`` or ``learning`` (ValueError).
+        ``"fixed-point"`` (the default for a static Φ): the gate of lines 8-10 of
+        Algorithm 1 decides the updates on the centroids and records the errors, but
+        each robot tracks where Lloyd's algorithm ends from the fleet's positions (a
+        centroidal configuration, :class:`mpcc.fleet.fixed_point.FixedPointReferences`),
+        with the path cost on (``MPCOptions(path_weight="auto")``), so that vehicles
+        drive there in one go instead of parking anew at every centroid; the gate
+        rarely opens, so convergence rests on the MPC tracking a constant, centroidal
+        reference rather than on Proposition 1 (``references`` records the tracked
+        points; docs/theory.md, docs/motion_path.md).  Not with ``learning``.
+        ``"gate"``: lines 8-10 of Algorithm 1 as the paper states them, the references
+        the centroids (:func:`mpcc.reproduce_paper` uses it).
         ``"centroids"``: the references move to the current centroids
         ``c_i(p(k), t_k)`` at every iterate.  ``"predicted"`` (the default for a
         TimeVaryingDensity): at every iterate the references are the centroids the
@@ -284,7 +286,8 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
         (:class:`mpcc.fleet.prediction.PredictedReferences`); it makes up for the
         MPC's lag behind a moving Φ (docs/motion.md, moving densities).  With a
         moving Φ the gate closes once the robots park on stale references.  Only
-        the gate on a static Φ has Proposition 1's guarantee on H; the constraints
+        the gate on a static Φ has Proposition 1's guarantee on H (with
+        ``"fixed-point"`` it holds at the updates the gate grants, rarely any); the constraints
         and the separation do not depend on the references.  A callable ``f(k,
         t_k, positions, centroids)`` returning (M, 2) references sets them at
         every iterate (a planned schedule, e.g. :meth:`mpcc.PeriodicPlan.references`).
@@ -354,9 +357,7 @@ def simulate_mpcc(model, x0, region, density=None, iterations=100, horizon=None,
                        max_cell_rows=max_cell_rows, dt=dt, reference_update=reference_update,
                        execution=execution, controller_factory=controller_factory,
                        checkpoint_every=checkpoint_every, callback=callback, lookahead=lookahead)
-    if checkpoint is not None and run.reference_update == "fixed-point":
-        raise ValueError("checkpoint= does not support reference_update='fixed-point' yet (the gate's "
-                         "centroids of that rule are not saved); use the default 'gate'")
+    setup = _resolved(setup, run)
     record_predictions = bool(record_predictions)
     md = _metadata(setup, run, density, seed, optimal_cost)
     if learner is not None:
@@ -603,6 +604,15 @@ class _References:
             r = self.fixed_point.target(p0)
         return r, e
 
+    def resume(self, arrays, start):
+        """The rule's own state after ``start`` recorded iterations (a checkpointed run)."""
+        if self.fixed_point is None:
+            return
+        done = np.flatnonzero(arrays["updated"][:start])
+        last = int(done[-1]) + 1 if len(done) else 0     # the iterate of the last update
+        self.gate_r = np.array(arrays["centroids"][last], dtype=float)
+        self.since = start - last
+
     def step(self, k, p, c, r, e):
         """(updated, r, e) after iteration k."""
         if callable(self.rule):                                  # a planned schedule
@@ -638,6 +648,17 @@ def _predictor(setup, density, run):
     from .prediction import PredictedReferences
 
     return PredictedReferences(setup.region, density, run.dt, setup.models, run.lookahead)
+
+
+def _resolved(setup, run):
+    """``setup`` with every robot's ``path_weight="auto"`` resolved for the run's rule."""
+    from .fixed_point import resolve_path_weight
+
+    done = {}     # robots that shared an options object still share one
+    for o in setup.options:
+        if id(o) not in done:
+            done[id(o)] = resolve_path_weight(o, run.reference_update)
+    return replace(setup, options=[done[id(o)] for o in setup.options])
 
 
 def _fixed_point(setup, density, run):
@@ -676,6 +697,7 @@ def _begin(rec, agents, setup, checkpoint, coverage, refs):
             ag.x = rec.arrays["states"][start, i].copy()
             ag.previous = warm[i]
         rec.metadata["resumed_from"] = start
+        refs.resume(rec.arrays, start)
         return start
     p0 = rec.positions_of(setup.x0)
     c0, h0 = coverage(p0, 0)
@@ -737,7 +759,7 @@ def _time_options(density, models, dt, update):
     from ..coverage.time_varying import TimeVaryingDensity
 
     moving = isinstance(density, TimeVaryingDensity)
-    update = ("predicted" if moving else "gate") if update is None else update
+    update = ("predicted" if moving else "fixed-point") if update is None else update
     if not callable(update) and update not in REFERENCE_UPDATES:
         raise ValueError(f"reference_update must be one of {', '.join(map(repr, REFERENCE_UPDATES))} or a "
                          f"callable, got {update!r}")
