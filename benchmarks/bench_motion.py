@@ -21,9 +21,11 @@ speed-limited Lloyd's (min-max), end distance to the centroids, H over its Lloyd
 point, iterations to 1 % of the final H against speed-limited Lloyd's, time-averaged H over
 Lloyd's, wall time, solver failures and whether Proposition 1's check holds.
 
-``python benchmarks/bench_motion.py [--cases paper,hexagon,...] [--settings before,after,fixed-point]``
-prints one JSON line per run (``fixed-point``: the defaults with ``reference_update="fixed-point"``,
-static cases only); ``run(quick)`` is what ``python -m mpcc bench`` calls (quick: the paper case
+``python benchmarks/bench_motion.py [--cases paper,hexagon,...] [--settings before,after,gate]``
+prints one JSON line per run (``before``: ``MPCOptions.PAPER`` with the paper's gate on static
+cases, mpcc before issue 19; ``after``: the defaults, on static cases the rule ``"fixed-point"``
+with its path cost; ``gate``: the defaults' MPC with the paper's gate, static cases only, the
+defaults until the rule became one); ``run(quick)`` is what ``python -m mpcc bench`` calls (quick: the paper case
 and short runs of two more).  Wall times are of one run on a shared machine.
 """
 
@@ -47,16 +49,18 @@ if HERE not in sys.path:
 from hexagon_case import hexagon_case  # noqa: E402
 
 BEFORE = dict(mpcc.MPCOptions.PAPER)
-"""No motion term: the paper's cost (5), the defaults before issue 19."""
+"""No motion term: the paper's cost (5), the defaults before issue 19 (with the gate)."""
 AFTER = {}
-"""The defaults: the motion terms of issue 19."""
+"""The defaults: the motion terms of issue 19 (and, on static cases, the rule "fixed-point")."""
 
 END_H_RATIO = 1.005
 """Issue 19's end game: H within 0.5 % of the Lloyd fixed point reached from the final positions."""
 
-RUN_SETTINGS = {"fixed-point": {"reference_update": "fixed-point"}}
-"""Settings of the run rather than of the MPC: the defaults with Lloyd's fixed point tracked
-(``reference_update="fixed-point"``, static densities only)."""
+RUN_SETTINGS = {"before": {"reference_update": "gate"}, "gate": {"reference_update": "gate"}}
+"""Settings of the run rather than of the MPC, on static cases (a moving case keeps its default
+rule, ``"predicted"``): the paper's gate."""
+STATIC_ONLY = ("gate",)
+"""Settings that are the defaults on a moving case, so run on static cases only."""
 
 TARGETS = {"paper_H_ratio": 1.002, "paper_wall_ratio": 1.2, "static_reversals": 3, "static_path_ratio": 1.3,
            "moving_reversals_per_60": 5, "moving_cost_ratio": 1.1}
@@ -182,14 +186,18 @@ def paper_wall_ratio(repeats=3, iterations=100):
             options = mpcc.MPCOptions(**dict(s.mpc_options, **opts))
             t0 = time.perf_counter()
             mpcc.simulate_mpcc(s.model, s.x0, s.region, iterations=iterations, progress=False,
-                               mpc_options=options)
+                               mpc_options=options, **RUN_SETTINGS.get(label, {}))
             times[label].append(time.perf_counter() - t0)
     return {"before_s": times["before"], "after_s": times["after"],
             "ratio": float(np.median(times["after"]) / np.median(times["before"]))}
 
 
+def _static(name):
+    return not isinstance(CASES[name]()[3], mpcc.TimeVaryingDensity)
+
+
 def run(quick=False, cases=None):
-    """Before, after and (static cases) fixed-point on every case (quick: paper, 60 iterations of hexagon and hotspot).
+    """Before, after and (static cases) gate on every case (quick: paper, 60 iterations of hexagon and hotspot).
 
     Returns
     -------
@@ -200,16 +208,15 @@ def run(quick=False, cases=None):
     runs = []
     for name in names:
         K = None if not quick or name == "paper" else 60
-        for label, opts in (("before", BEFORE), ("after", AFTER)):
-            row = measure(name, opts, K)
+        static = _static(name)
+        for label, opts in (("before", BEFORE), ("after", AFTER), ("gate", AFTER)):
+            if label in STATIC_ONLY and not static:
+                continue
+            row = measure(name, opts, K, RUN_SETTINGS.get(label) if static else None)
             row["setting"] = label
             runs.append(row)
-        if row["proposition1"] is not None:                 # a static case: the rule "fixed-point" too
-            row = measure(name, AFTER, K, RUN_SETTINGS["fixed-point"])
-            row["setting"] = "fixed-point"
-            runs.append(row)
     after = {r["case"]: r for r in runs if r["setting"] == "after"}
-    fixed = [r for r in runs if r["setting"] == "fixed-point"]
+    gate = [r for r in runs if r["setting"] == "gate"]
     before = {r["case"]: r for r in runs if r["setting"] == "before"}
     static = [r for r in after.values() if r["proposition1"] is not None]
     targets = {}
@@ -226,12 +233,14 @@ def run(quick=False, cases=None):
         worst = max(r["path_ratio"][1] for r in static)
         targets["static_path_ratio"] = {"value": worst, "target": TARGETS["static_path_ratio"],
                                         "met": worst <= TARGETS["static_path_ratio"]}
-    if fixed:
-        worst = max(r["path_ratio"][1] for r in fixed)
-        targets["fixed_point_static_path_ratio"] = {"value": worst, "target": TARGETS["static_path_ratio"],
-                                                    "met": worst <= TARGETS["static_path_ratio"]}
-        worst = max(r["H_over_fixed_point"] for r in fixed)
-        targets["fixed_point_end_H_ratio"] = {"value": worst, "target": END_H_RATIO, "met": worst <= END_H_RATIO}
+        worst = max(r["H_over_fixed_point"] for r in static)
+        targets["static_end_H_ratio"] = {"value": worst, "target": END_H_RATIO, "met": worst <= END_H_RATIO}
+    if gate:                                                # the paper's rule with today's MPC
+        worst = max(r["path_ratio"][1] for r in gate)
+        targets["gate_static_path_ratio"] = {"value": worst, "target": TARGETS["static_path_ratio"],
+                                             "met": worst <= TARGETS["static_path_ratio"]}
+        worst = max(r["H_over_fixed_point"] for r in gate)
+        targets["gate_end_H_ratio"] = {"value": worst, "target": END_H_RATIO, "met": worst <= END_H_RATIO}
     if "hotspot" in after:
         h = after["hotspot"]
         targets["moving_reversals_per_60"] = {"value": h["reversals_per_60"],
@@ -258,9 +267,10 @@ def main():
                 "after-centroids": dict(AFTER, reference_update="centroids")}
     for name in args.cases.split(","):
         for label in args.settings.split(","):
-            run = dict(json.loads(args.run_options), **RUN_SETTINGS.get(label, {}))
-            if label in RUN_SETTINGS and isinstance(CASES[name]()[3], mpcc.TimeVaryingDensity):
-                continue                                   # a static-density rule
+            static = _static(name)
+            if label in STATIC_ONLY and not static:
+                continue                                   # the same as "after" on a moving case
+            run = dict(json.loads(args.run_options), **(RUN_SETTINGS.get(label, {}) if static else {}))
             row = measure(name, settings.get(label, AFTER), args.iterations, run)
             row["setting"] = label
             print(json.dumps(row), flush=True)

@@ -176,8 +176,9 @@ class MPCOptions:
     The robots then reverse to steer (docs/motion.md)."""
 
     VEHICLE_MOTION = {"input_rate_weight": None, "steady_state_weight": None, "path_weight": None}
-    """The motion terms of issue 19 (docs/motion.md): the defaults' two plus the path cost
-    (``path_weight=None``), which is not a default yet (the rti backend misses with it)."""
+    """The motion terms of issue 19 (docs/motion.md) with the path cost on whatever the rule
+    (``path_weight=None``, ``target_weight / 100``); by default it is on only under the rule
+    ``"fixed-point"`` (``path_weight="auto"``)."""
 
     def __post_init__(self):
         check_count(self.horizon, "horizon", "horizon", 1)
