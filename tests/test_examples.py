@@ -41,6 +41,7 @@ def test_paper_example_is_the_paper_setup():
     assert setup.iterations == paper.iterations and setup.options["horizon"] == paper.horizon
     assert setup.options["optimal_cost"] == pytest.approx(paper.optimal_cost, rel=1e-15)
     assert setup.options["mpc_options"] == mpcc.MPCOptions(**paper.mpc_options)
+    assert setup.options["reference_update"] == "gate"      # Algorithm 1, as reproduce_paper
 
 
 @pytest.mark.slow

@@ -138,9 +138,10 @@ _RUN_OWN = (
         "Seconds per iteration for a moving density (default: the model's sampling time)."),
     Key("gate_tol", "float >= 0", None, "Tolerance of the reference gate (Algorithm 1, line 8)."),
     Key("reference_update", "str", None,
-        "``\"gate\"`` (Algorithm 1; default for a static density), ``\"centroids\"``, "
-        "``\"predicted\"`` (default for a moving one: the centroids ``lookahead`` steps ahead) or "
-        "``\"fixed-point\"`` (static: the gate on the centroids, the robots tracking Lloyd's fixed point)."),
+        "``\"fixed-point\"`` (default for a static density: the gate on the centroids, the robots "
+        "tracking Lloyd's fixed point with the path cost), ``\"gate\"`` (Algorithm 1 as the paper "
+        "states it), ``\"centroids\"`` or ``\"predicted\"`` (default for a moving one: the centroids "
+        "``lookahead`` steps ahead)."),
     Key("lookahead", "int >= 0", None,
         "Steps of the prediction of ``reference_update = \"predicted\"`` (default 5)."),
     Key("settle_radius", "float >= 0", None,

@@ -241,7 +241,7 @@ def _rerun_inputs(c):
 
 def rerun_panel(positions=None, robots=4, horizon=20, iterations=40, density="uniform",
                 backend="ipopt", seed=0, run=False):
-    """Rerun Algorithm 1 on the unit square with bicycles (7) from other start data.
+    """Rerun Algorithm 1 (the paper's gate) on the unit square with bicycles (7) from other start data.
 
     Parameters
     ----------
@@ -308,7 +308,7 @@ def rerun_panel(positions=None, robots=4, horizon=20, iterations=40, density="un
             with busy([c["run"]], message, f"running Algorithm 1: {len(p)} robots, {K} iterations, N = {N} …"):
                 res = simulate_mpcc(setup.model, x0, setup.region, density=dens, iterations=K,
                                     horizon=N, backend=backend, progress=False,
-                                    mpc_options=PAPER_MPC_OPTIONS)
+                                    mpc_options=PAPER_MPC_OPTIONS, reference_update="gate")
         except Exception as exc:  # noqa: BLE001 -- invalid input (or a failed run) is a message
             state.pop("result", None)
             info.value = ""
