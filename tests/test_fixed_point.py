@@ -48,6 +48,8 @@ def test_the_paper_fleet_drives_to_the_grid_in_one_go(paper_run):
     assert d.max() <= 1e-3
     report = mpcc.check_proposition1(res)
     assert report.holds, report.message
+    # what the rule's convergence rests on, said in the report: its references are centroidal
+    assert "rule 'fixed-point'" in report.message and "centroidal to" in report.message
     m = res.motion_summary()
     # measured: 0 reversals, paths 0.78-1.13 x speed-limited Lloyd's (docs/motion_path.md)
     assert m["max_reversals"] <= 3 and m["max_path_ratio"] <= 1.3

@@ -89,8 +89,11 @@ def check_proposition1(T, positions=None, region=None, density=None, iterations=
     that gate.  The last instant has no successor and is not checked.  The centroids
     are the run's own (``result.centroids``), recomputed and compared when
     ``density`` is given (or the run was uniform).  The references at the instants
-    must be those centroids, except for a run of ``reference_update="fixed-point"``,
-    whose robots track Lloyd's fixed point while its gate checks the centroids.
+    must be those centroids, except for a run of ``reference_update="fixed-point"``
+    (the default for a static density), whose robots track Lloyd's fixed point while
+    its gate checks the centroids: its gate rarely opens, so few or no updates are
+    checked, and the report's ``message`` says how centroidal the tracked references
+    are (what that rule's convergence rests on; docs/theory.md).
 
     Parameters
     ----------
@@ -232,11 +235,22 @@ def _check_fleet_result(result, density, tol, gate_slack):
     costs = np.asarray(result.costs, dtype=float)[instants]
     message += (f"{len(instants) - 1} reference updates checked (slack {gate_slack:.3g}"
                 + (f", settle radius {settle:.3g}" if settle else "") + ")")
+    if not tracked_centroids:
+        message += "; " + _tracked_fixed_points(refs, region, density, D)
     M = P.shape[1]
     return Proposition1Report(holds=inside and not violations and not mismatch, violations=violations,
                               dist_T=np.array(d_T).reshape(-1, M), dist_p=np.array(d_p).reshape(-1, M),
                               positions=P[instants], costs=costs, converged=converged,
                               maps_into_region=inside, message=message, tol=tol)
+
+
+def _tracked_fixed_points(refs, region, density, D):
+    """What the rule "fixed-point"'s convergence rests on: how centroidal its tracked references are."""
+    changed = np.concatenate([[True], np.any(refs[1:] != refs[:-1], axis=(1, 2))])
+    worst = max(float(np.max(np.linalg.norm(centroids_and_cost(z, region, density, check=False)[0] - z, axis=1)))
+                for z in refs[changed])
+    return (f"rule 'fixed-point': {int(changed.sum())} tracked reference sets, centroidal to "
+            f"{worst / D:.2g} D (its convergence rests on the MPC reaching them, not on these updates)")
 
 
 def _centroid_fn(region, density):
