@@ -13,9 +13,11 @@ search (tests/conftest.py).
 Asserted, as measured: every solve succeeds and the applied states and inputs meet the
 constraints (recursive feasibility), at most 3 reversals per robot per run (the target of
 issue 19 for static densities), H does not increase over the run and Proposition 1's check
-holds, and on the longer runs (not MPCC_FAST) every robot ends near its centroid.  The
-reversal bound is not asserted for the wheeled models on the long runs, where it fails (see below).  The moving
-densities' bound (at most 5 reversals per 60 steps) is checked on seeded cases below.
+holds, and on the longer runs (not MPCC_FAST) the end game of issue 19: every robot within 1 %
+of the region's diameter of its centroid and H within 0.5 % of the Lloyd fixed point reached
+from the final positions (with the default rule "fixed-point" and its path cost; measured on
+16 derandomised examples of 60 iterations: at most 1 reversal, 0.14 % of D, H 1.00014 x).
+The moving densities' bound (at most 5 reversals per 60 steps) is checked on seeded cases below.
 """
 
 import os
@@ -100,19 +102,17 @@ def test_default_motion_on_random_static_fleets(seed, model_name, M):
     _check_run(res, model, region)
     m = res.motion_summary(density)
     rev = [r["reversals"] for r in m["robots"]]
-    # the target of issue 19, at most 3 reversals per robot per run: it holds on the short runs;
-    # on the long ones it fails for the wheeled models (seed=0, M=8 bicycles: one robot reverses
-    # 6 times in 60 iterations; seed=0, M=5 user unicycles: 5 times; docs/motion.md), so there
-    # it is asserted only for the models without a speed input (turn-backs of the path)
-    if FAST or model.speed_input is None:
-        assert max(rev) <= 3, (seed, model_name, M, rev)
+    # the target of issue 19, at most 3 reversals per robot per run (with the paper's gate the
+    # long runs broke it for the wheeled models: 6 reversals of one of 8 bicycles in 60 iterations)
+    assert max(rev) <= 3, (seed, model_name, M, rev)
     for i, r in enumerate(m["robots"]):   # the metrics' own invariants
         assert r["path_length"] >= np.linalg.norm(res.positions[-1, i] - res.positions[0, i]) - 1e-12
         assert r["input_variation"] >= np.abs(np.diff(res.inputs[:, i, 0])).sum() - 1e-12
     assert res.costs[-1] <= res.costs[0] + 1e-12
     assert mpcc.check_proposition1(res, density=density).holds
-    if not FAST:   # long enough to arrive: every robot near its centroid
-        assert m["max_distance_to_centroid"] <= 0.05 * region.diameter, (seed, model_name, M, m)
+    if not FAST:   # long enough to arrive: the end game of issue 19
+        assert m["max_distance_to_centroid"] <= 0.01 * region.diameter, (seed, model_name, M, m)
+        assert m["cost_ratio_to_fixed_point"] <= 1.005, (seed, model_name, M, m)
 
 
 MOVING = [(4, "bicycle"), (7, "user_unicycle")] + ([] if FAST else [(5, "unicycle"), (8, "drag")])

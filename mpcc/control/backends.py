@@ -33,6 +33,9 @@ FEASIBILITY_TOL = 1e-6
 FATROP_LU_TOL = 1e-4
 """fatrop's rank threshold of the stage-equality LU (``linsol_lu_fact_tol``); see
 :func:`solver_options` and the backend notes."""
+FATROP_LU_TOL_PATH = 1e-3
+"""The same threshold for a problem with the path cost on (``path_weight > 0``), whose plans
+creep to rest (docs/backend_notes.md)."""
 
 
 def jit_options():
@@ -125,11 +128,13 @@ def solver_options(backend, ocp, model, options):
         # regularise it (delta_c).  Measured: the 25-robot case hangs with
         # <= 1e-5, the 100-robot case with <= 1e-4; >= 2e-4 makes fatrop part
         # from IPOPT's local optimum in the unit tests, hence 1e-4 (a partial
-        # mitigation, documented as such).
+        # mitigation, documented as such).  With the path cost on, whose plans creep
+        # to rest (the mechanism of the hang), 1e-3: with 1e-4 a random 5-bicycle
+        # fleet of the property tests hung on the warm start of a creeping robot.
         opts = {"structure_detection": "auto", "equality": ocp.equality,
                 "print_time": False, "expand": True,
                 "fatrop": {"print_level": 0, "max_iter": cap or 300, "tol": 1e-8,
-                           "mu_init": 1e-6, "linsol_lu_fact_tol": FATROP_LU_TOL}}
+                           "mu_init": 1e-6, "linsol_lu_fact_tol": _lu_tol(options)}}
     if options.jit:
         opts.update(jit_options())
     prefix = backend + "."
@@ -140,6 +145,13 @@ def solver_options(backend, ocp, model, options):
             opts[key] = val
     return opts
 
+
+
+def _lu_tol(options):
+    """fatrop's ``linsol_lu_fact_tol`` for ``options``: larger with the path cost on."""
+    path = options.path_weight
+    on = path is None or (not isinstance(path, str) and float(path) > 0)
+    return FATROP_LU_TOL_PATH if on else FATROP_LU_TOL
 
 
 class NLPSolvers:
