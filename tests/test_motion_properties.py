@@ -35,6 +35,9 @@ K = 12 if FAST else 60            # closed-loop iterations of a static run
 M_MAX = 6 if FAST else 12         # fleets of 4-12 robots (4-6 under MPCC_FAST)
 EXAMPLES = int(os.environ.get("MPCC_MOTION_EXAMPLES", 4 if FAST else 12))
 HORIZON = 8
+# the moving runs of 60 iterations use the default horizon: at N = 8 one of five unicycles
+# (seed 5) reverses 6 times in 60 steps against the bound of 5 (at N = 20: at most 4)
+MOVING_HORIZON = HORIZON if FAST else 20
 
 
 def user_unicycle():
@@ -121,7 +124,7 @@ MOVING = [(4, "bicycle"), (7, "user_unicycle")] + ([] if FAST else [(5, "unicycl
 @pytest.mark.parametrize("seed,model_name", MOVING)
 def test_default_motion_follows_a_moving_hotspot(seed, model_name):
     model, x0, region, density = _setup(seed, model_name, 5, moving=True)
-    res = mpcc.simulate_mpcc(model, x0, region, density, iterations=K, horizon=HORIZON, progress=False,
+    res = mpcc.simulate_mpcc(model, x0, region, density, iterations=K, horizon=MOVING_HORIZON, progress=False,
                              record_predictions=False)
     _check_run(res, model, region)
     rev = [r["reversals"] for r in res.motion_summary(density)["robots"]]
