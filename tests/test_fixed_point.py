@@ -31,6 +31,11 @@ def test_stalled_waits_for_patience_and_a_robot_away():
     p, r = np.zeros((2, 2)), np.array([[0.0, 0.0], [0.1, 0.0]])
     assert [fp.stalled(k, p, r, 0.01) for k in range(11)] == [k in (5, 10) for k in range(11)]
     assert not fp.stalled(5, p, p, 0.01)                    # every robot at its reference: nothing to do
+    # ... unless Lloyd was cut short by the iteration cap: its end point is not centroidal yet
+    short = FixedPointReferences(SQUARE, None, iterations=2, patience=5)
+    z = short.target([[0.1, 0.1], [0.2, 0.1], [0.1, 0.3]])
+    assert not short.reached and short.stalled(5, z, z, 0.01) and not short.stalled(4, z, z, 0.01)
+    assert fp.target([[0.1, 0.1], [0.2, 0.1], [0.1, 0.3]]) is not None and fp.reached
 
 
 @pytest.fixture(scope="module")

@@ -247,10 +247,10 @@ def _check_fleet_result(result, density, tol, gate_slack):
 def _tracked_fixed_points(refs, region, density, D):
     """What the rule "fixed-point"'s convergence rests on: how centroidal its tracked references are."""
     changed = np.concatenate([[True], np.any(refs[1:] != refs[:-1], axis=(1, 2))])
-    worst = max(float(np.max(np.linalg.norm(centroids_and_cost(z, region, density, check=False)[0] - z, axis=1)))
-                for z in refs[changed])
-    return (f"rule 'fixed-point': {int(changed.sum())} tracked reference sets, centroidal to "
-            f"{worst / D:.2g} D (its convergence rests on the MPC reaching them, not on these updates)")
+    off = [float(np.max(np.linalg.norm(centroids_and_cost(z, region, density, check=False)[0] - z, axis=1))) / D
+           for z in refs[changed]]
+    return (f"rule 'fixed-point': {len(off)} tracked reference sets, the last centroidal to {off[-1]:.2g} D "
+            f"(the least {max(off):.2g} D; its convergence rests on the MPC reaching them, not on these updates)")
 
 
 def _centroid_fn(region, density):

@@ -97,15 +97,19 @@ class FixedPointReferences:
         self.iterations = check_count(iterations, "iterations", "iterations", 1)
         self.tol = check_tol(tol)
         self.patience = check_int(patience, "patience", 1)
+        self.reached = True
+        """Whether the last :meth:`target` stopped at the tolerance (not at the iteration cap)."""
 
     def target(self, positions):
         """``z``: Lloyd from ``positions`` ((M, 2)) to its fixed point, (M, 2) ndarray."""
         from ..coverage.cost import lloyd
 
         run = lloyd(positions, self.region, self.density, iterations=self.iterations, tol=self.tol)
+        self.reached = bool(run.converged)
         return np.array(run.positions[-1], dtype=float)
 
     def stalled(self, since, positions, references, radius):
-        """Whether to compute ``z`` anew: ``patience`` iterations without an update, a robot away from ``z``."""
+        """Whether to compute ``z`` anew: ``patience`` iterations without an update, and a robot
+        away from ``z`` or the last computation cut short by the iteration cap."""
         away = np.linalg.norm(np.asarray(positions) - np.asarray(references), axis=1) > radius
-        return since > 0 and since % self.patience == 0 and bool(np.any(away))
+        return since > 0 and since % self.patience == 0 and (bool(np.any(away)) or not self.reached)
