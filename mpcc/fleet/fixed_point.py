@@ -7,7 +7,8 @@ makes a vehicle park anew for every few millimetres of Lloyd's descent, a robot 
 Lloyd's algorithm ends from the fleet's current positions: ``z = L^n(p)``, ``L(p) = c(p)``,
 iterated until no robot moves by more than ``tol * D`` (a centroidal Voronoi configuration
 to that tolerance).  ``z`` is computed at the start, at every gate update and, while the gate
-stays closed, every ``patience`` iterations in which a robot is still away from its reference.
+stays closed, every ``patience`` iterations in which a robot is still away from its reference
+or the last computation stopped at the iteration cap (its end point is not centroidal yet).
 Under this rule the MPC's path cost is on (:func:`resolve_path_weight`): with a reference that
 stays put, driving the short way there is what the cost rewards.
 
