@@ -43,7 +43,11 @@ def run(quick=False, M=6, radius=0.05, horizon=10, seed=0, backend="ipopt"):
     region = mpcc.ConvexPolygon.box(0, 0, 1, 1)
     model = mpcc.Bicycle()
     x0 = _fleet(M, seed, 2 * radius + 0.05)
-    common = dict(iterations=iterations, horizon=horizon, backend=backend, progress=False)
+    # the paper's gate: its references are the centroids, the cold solves below re-solve them
+    # (with the default rule's fixed-point references a cold solve here did not return within
+    # 60 s, where the whole benchmark takes 12 s with the gate: a direct solve has no time limit)
+    common = dict(iterations=iterations, horizon=horizon, backend=backend, progress=False,
+                  reference_update="gate")
     safe = mpcc.simulate_mpcc(model, x0, region, safety_radius=radius, **common)
     plain = mpcc.simulate_mpcc(model, x0, region, **common)
 
