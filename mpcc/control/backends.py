@@ -149,9 +149,7 @@ def solver_options(backend, ocp, model, options):
 
 def _lu_tol(options):
     """fatrop's ``linsol_lu_fact_tol`` for ``options``: larger with the path cost on."""
-    path = options.path_weight
-    on = path is None or (not isinstance(path, str) and float(path) > 0)
-    return FATROP_LU_TOL_PATH if on else FATROP_LU_TOL
+    return FATROP_LU_TOL_PATH if options.path_weight_value() > 0 else FATROP_LU_TOL
 
 
 class NLPSolvers:

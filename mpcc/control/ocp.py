@@ -561,12 +561,8 @@ def motion_weights(options, model):
     if steady_value is None:
         steady_value = default_steady_state_weight(model)
     steady = _square(steady_value, nw, "steady_state_weight", scale=np.diag(free))
-    path = options.path_weight
-    if isinstance(path, str):     # "auto": resolved by simulate_mpcc for its rule; 0 elsewhere
-        path = 0.0
-    path = float(options.target_weight) / 100.0 if path is None else float(path)
     return {"rate_weight": rate, "steady_weight": steady, "forward_weight": float(options.forward_weight),
-            "path_weight": path}
+            "path_weight": options.path_weight_value()}
 
 
 def _square(value, n, name, scale):

@@ -189,9 +189,10 @@ class MPCOptions:
             if value not in allowed:
                 raise ValueError(f"{name} must be one of {allowed}, got {value!r}")
         check_real(self.forward_weight, "forward_weight", minimum=0.0)
-        if self.path_weight is not None and not (isinstance(self.path_weight, str) and self.path_weight == "auto"):
-            if isinstance(self.path_weight, str):
+        if isinstance(self.path_weight, str):
+            if self.path_weight != "auto":
                 raise ValueError(f"path_weight must be 'auto', None or a weight >= 0, got {self.path_weight!r}")
+        elif self.path_weight is not None:
             check_real(self.path_weight, "path_weight", minimum=0.0)
         for name in ("input_rate_weight", "steady_state_weight"):
             if getattr(self, name) is None:
@@ -273,6 +274,12 @@ class MPCOptions:
         """
         self.check_names(changes)
         return dataclasses.replace(self, **changes)
+
+    def path_weight_value(self):
+        """w_p of the path cost as a float: ``"auto"`` unresolved is 0, None ``target_weight / 100``."""
+        if isinstance(self.path_weight, str):     # "auto": simulate_mpcc resolves it for its rule
+            return 0.0
+        return float(self.target_weight) / 100.0 if self.path_weight is None else float(self.path_weight)
 
     def keys(self):
         """The fields set away from their defaults: ``**options`` unpacks like the older dict spelling.
